@@ -10,7 +10,9 @@
 //! the coefficient of variation of Δw over the six heights must stay below 12 % and every
 //! height within 20 % of the mean; the strains at the same levels vary with a coefficient of
 //! variation above 30 %, and the 10 cm plate's strain exceeds the 72 cm plate's by a factor
-//! of more than 2.5. The tolerance is the statistics of single realizations: each height is
+//! of more than 2 (the crack's share Δw/H falls by 7.2 from 10 to 72 cm; the elastic strain
+//! σ/E that all heights share dilutes that to ≈ 2.4 at 80 % of the peak and ≈ 3.4 at 50 %).
+//! The tolerance is the statistics of single realizations: each height is
 //! its own random sample, and at one height (20 cm) three seeds give Δw at 60 % of the peak of
 //! 0.0046, 0.0050 and 0.0066 cm (±18 %), so a single realization cannot be held to 10 % of
 //! another one.
@@ -82,7 +84,7 @@ fn crack_opening_curves_coincide_and_strain_curves_do_not() {
             "strain scatter {ce} at {f}: the strain curves coincide"
         );
         assert!(
-            eps[0] > 2.5 * eps[5],
+            eps[0] > 2.0 * eps[5],
             "strain at 10 cm {} vs 72 cm {}",
             eps[0],
             eps[5]

@@ -3,6 +3,8 @@
 //! interacts by contact; a rigidly moved bonded cluster carries no force; the Gershgorin step
 //! bound of `bond::timestep` bounds the true largest frequency.
 
+use micro_dem::bond::beam::{BeamMaterial, BreakingRule};
+use micro_dem::bond::beam_interaction::{BeamBonds, BeamParams};
 use micro_dem::bond::interface::InterfaceParams;
 use micro_dem::bond::interface::interaction::InterfaceBonds;
 use micro_dem::bond::network::BondNetwork;
@@ -229,7 +231,9 @@ fn rigid_motion_of_an_interface_cluster_is_force_free() {
 
 /// The Gershgorin bound of `bond::timestep::max_frequency` is an upper bound of the true
 /// largest angular frequency √λ_max(M^{−1/2} K M^{−1/2}) of the bonded system, and not a
-/// loose one (within a factor 3 on a random sample).
+/// loose one (within a factor 3 on a random sample), for interfaces and for beams — whose
+/// short members are far stiffer than E_b (sect. 4.3: h_b/l_b up to several), which is why the
+/// bound, not app. B's √(m_min/E_b), decides the step.
 #[test]
 fn gershgorin_bound_bounds_the_largest_frequency() {
     let t = specimen(6.0, 5.0, 1.0, 9);
@@ -237,10 +241,30 @@ fn gershgorin_bound_bounds_the_largest_frequency() {
     let net = BondNetwork::from_tessellation(&t);
     let p = InterfaceParams::seed_standard();
     let b = InterfaceBonds::new(&net, 4, &vec![p; net.len()]).unwrap();
+    check_bound(&set, &net, &|e| b.reference_stiffness(e));
+    let bp = BeamParams {
+        material: BeamMaterial::from_young(1000.0),
+        rule: BreakingRule::seed(),
+    };
+    let beams = BeamBonds::new(&net, &vec![bp; net.len()]).unwrap();
+    let omega = check_bound(&set, &net, &|e| beams.reference_stiffness(e));
+    // App. B's estimate with k* = E_b: √(k*/m_min) is below the true ω_max of the beams.
+    let m_min = set.mass.iter().copied().fold(f64::INFINITY, f64::min);
+    let app_b = (1000.0 / m_min).sqrt();
+    println!("beams: ω_max = {omega:.4e}, app. B √(E_b/m_min) = {app_b:.4e}");
+    assert!(omega > app_b, "the short beams are stiffer than E_b");
+}
+
+/// Asserts the bound against the exact eigenvalue; returns the exact ω_max.
+fn check_bound(
+    set: &ParticleSet,
+    net: &BondNetwork,
+    stiffness: &dyn Fn(usize) -> nalgebra::Matrix6<f64>,
+) -> f64 {
     let n = set.len();
     let mut k = DMatrix::<f64>::zeros(3 * n, 3 * n);
     for (e, bd) in net.bonds().iter().enumerate() {
-        let ke = b.reference_stiffness(e);
+        let ke = stiffness(e);
         let dof = |d: usize| 3 * if d < 3 { bd.i } else { bd.j } + d % 3;
         for r in 0..6 {
             for c in 0..6 {
@@ -264,15 +288,16 @@ fn gershgorin_bound_bounds_the_largest_frequency() {
             a[(r, c)] = k[(r, c)] / (m[r] * m[c]).sqrt();
         }
     }
-    // The elastic interface tangent at the reference configuration is symmetric.
+    // The elastic tangent at the reference configuration (unloaded) is symmetric.
     let sym = (&a - a.transpose()).amax() / a.amax();
     assert!(sym < 1e-12, "asymmetry {sym:e}");
     let lam = SymmetricEigen::new(a).eigenvalues.max();
-    let bound = max_frequency(&net, |e| b.reference_stiffness(e), &set.mass, &set.inertia)
+    let bound = max_frequency(net, stiffness, &set.mass, &set.inertia)
         .unwrap()
         .omega_max;
     let omega = lam.sqrt();
     println!("ω_max = {omega:.4e}, Gershgorin bound {bound:.4e}");
     assert!(omega <= bound * (1.0 + 1e-12));
     assert!(bound < 3.0 * omega, "bound {bound:e} vs ω_max {omega:e}");
+    omega
 }
