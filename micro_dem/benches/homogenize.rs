@@ -7,7 +7,8 @@
 //! contact network carries the load. The pass: every base particle at ≥ 5 cm inside the
 //! sample (≈ 1 620), RVE_5 and RVE_19 around each (≈ 3 240 RVEs), the micropolar averages
 //! and the cubic gradient fit with its stresses, from the simulation's contact records
-//! (including building the interaction list). The DEM step: one `Sim::step`.
+//! (including building the interaction list), with the fits prepared once (as `fedem dem`
+//! does) and, for comparison, by a QR per RVE. The DEM step: one `Sim::step`.
 //!
 //! `cargo bench -p micro_dem --bench homogenize`
 
@@ -132,17 +133,21 @@ fn bench(c: &mut Criterion) {
         rves.len(),
         b.inter.list.len()
     );
-    let mut engine = Homogenizer::new();
     let mut g = c.benchmark_group("homogenize_biaxial_dense");
     g.sample_size(20);
-    for (name, orders) in [
-        ("pass_micropolar", vec![]),
-        ("pass_micropolar_cubic", vec![FitOrder::Cubic]),
+    for (name, orders, prepared) in [
+        ("pass_micropolar", vec![], false),
+        ("pass_micropolar_cubic", vec![FitOrder::Cubic], true),
+        ("pass_micropolar_cubic_qr", vec![FitOrder::Cubic], false),
     ] {
         let opts = PassOptions {
             micropolar: MicropolarOptions::default(),
             orders,
         };
+        let mut engine = Homogenizer::new();
+        if prepared {
+            engine.prepare(&rves, &asm, &opts.orders).unwrap();
+        }
         g.bench_function(name, |bench| {
             bench.iter(|| {
                 gather(&mut sim, &mut b);

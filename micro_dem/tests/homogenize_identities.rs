@@ -8,7 +8,8 @@
 //! * (9.22)–(9.28)₂: the boundary work `(1/V) Σ f·Δx_t` equals
 //!   `⟨T⟩_R:⟨F⟩ + ⟨Q⟩⋮G^seed + ⟨R⟩::K^seed + ⟨T̃⟩` for every fit order (the conjugacy of
 //!   (9.26) with the seed's gradients, and the dimensionally consistent (9.28)₂).
-//! * A pass over many RVEs gives bitwise the same result on 1 and 2 threads.
+//! * A pass over many RVEs gives bitwise the same result on 1 and 2 threads, with the QR fits
+//!   and with the prepared (pre-factorized) fits, and the two agree to round-off.
 //!
 //! Tolerances: these are algebraic identities, evaluated in floating point over sums of a
 //! few hundred terms: 1e-12 relative.
@@ -270,6 +271,42 @@ fn a_pass_is_deterministic_across_thread_counts() {
     let two = run(2);
     assert_eq!(one.len(), rves.len());
     assert!(one == two, "results differ between 1 and 2 threads");
+    // Prepared fits (factorized once): bitwise deterministic too, and the same least-squares
+    // solution as the QR to round-off.
+    let prepared = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut h = Homogenizer::new();
+            h.prepare(&rves, &s.asm, &opts.orders).unwrap();
+            h.evaluate(&rves, &s.asm, &st, &s.inter, &opts).unwrap()
+        })
+    };
+    let p1 = prepared(1);
+    assert!(p1 == prepared(2), "prepared results differ between 1 and 2 threads");
+    for (a, b) in one.iter().zip(&p1) {
+        assert_eq!(a.micropolar, b.micropolar);
+        for o in [FitOrder::Linear, FitOrder::Cubic] {
+            let (ga, gb) = (a.gradient(o).unwrap(), b.gradient(o).unwrap());
+            let sc = ga.h.amax().max(1e-3);
+            assert!((ga.h - gb.h).amax() < 1e-10 * sc, "{o}: H {:e}", (ga.h - gb.h).amax());
+            let gs = ga.g_norm().max(1e-6);
+            assert!(
+                (ga.g[0] - gb.g[0]).amax().max((ga.g[1] - gb.g[1]).amax()) < 1e-9 * gs,
+                "{o}: G"
+            );
+            let ks = ga.k_norm().max(1e-6);
+            let dk = (0..2)
+                .flat_map(|i| (0..4).map(move |c| (i, c)))
+                .map(|(i, c)| (ga.k[i][c] - gb.k[i][c]).abs())
+                .fold(0.0, f64::max);
+            assert!(dk < 1e-8 * ks, "{o}: K {dk:e} of {ks:e}");
+            assert!((ga.w_mean - gb.w_mean).amax() < 1e-12 * ga.w_max.max(1e-6));
+            assert!((ga.t_tilde - gb.t_tilde).abs() < 1e-10 * ga.t_tilde.abs().max(1e-6));
+        }
+    }
     // The pass equals the single-RVE functions.
     let mut loads = Loads::default();
     let mut gs = GradientScratch::default();

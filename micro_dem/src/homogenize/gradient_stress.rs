@@ -22,8 +22,16 @@
 //! `(1/V) Σ f^(i)·½ Δw^i (w̃^i + w̃^{i+1})` carries an extra length `Δw` (kN instead of
 //! kN/cm²); the dimensionally consistent form is used, and with it the work identity above
 //! holds to round-off (a test). `⟨W̃⟩` (9.28)₁ is the boundary integral with `Δw`, as printed.
+//!
+//! # Prepared fits
+//! The design matrix of the fit depends only on the reference positions (the seed's `K*` of
+//! (9.10) holds "only the geometrical information of the initial stage"), so a pass over many
+//! states factorizes it once: [`PreparedFit`] stores its pseudo-inverse (from an SVD, after the
+//! rank check of [`GradientFitter`]) and every later fit is two matrix–vector products. It
+//! gives the same least-squares solution as [`GradientFitter`] to round-off (a test).
 
 use super::gradient::{FitError, FitOrder, GradientFit, GradientFitter, PairSet};
+use nalgebra::DMatrix;
 use super::micropolar::Loads;
 use super::rve::{Assembly, Rve};
 use super::{State, Vec2};
@@ -144,7 +152,17 @@ pub fn gradient(
     scratch
         .fitter
         .fit_into(order, pairs, &scratch.x, &scratch.u, &mut scratch.fit)?;
-    let fit = &scratch.fit;
+    Ok(averages(rve, state, loads, order, &scratch.fit))
+}
+
+/// The averages of `rve` from a finished fit over its members (in member order).
+fn averages(
+    rve: &Rve,
+    state: &State<'_>,
+    loads: &Loads,
+    order: FitOrder,
+    fit: &GradientFit,
+) -> GradientAverages {
     let v = rve.v2;
     let mut t = Matrix2::zeros();
     let mut q = [Matrix2::zeros(); 2];
@@ -177,7 +195,7 @@ pub fn gradient(
         *qi /= v;
         ri.iter_mut().for_each(|x| *x /= v);
     }
-    Ok(GradientAverages {
+    GradientAverages {
         order,
         h: fit.h,
         g: fit.g,
@@ -197,5 +215,134 @@ pub fn gradient(
         work: work / v,
         dw_rve: fit.mean_fluctuation(None),
         dw_boundary: fit.mean_fluctuation(Some(&rve.boundary_local)),
-    })
+    }
+}
+
+/// The gradient fit of one RVE at one order with its design matrix factorized once (module
+/// doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PreparedFit {
+    pub order: FitOrder,
+    base_local: usize,
+    /// Scale of the coordinates (largest pair distance).
+    rho: f64,
+    /// The members that are pairs with the base (all but the base), in member order.
+    rows: Vec<usize>,
+    /// Pseudo-inverse of the scaled design matrix, `m × rows` row-major.
+    pinv: Vec<f64>,
+}
+
+impl PreparedFit {
+    /// Prepares the fit of `rve` at `order`: the rank check of [`GradientFitter`] (same errors),
+    /// then the pseudo-inverse of the scaled design matrix.
+    pub fn new(rve: &Rve, asm: &Assembly, order: FitOrder) -> Result<Self, FitError> {
+        let xr = asm.centres();
+        let x: Vec<Vec2> = rve.members.iter().map(|&m| xr[m]).collect();
+        let zero = vec![Vec2::zeros(); x.len()];
+        GradientFitter::new().fit(order, PairSet::Base(rve.base_local), &x, &zero)?;
+        let xb = x[rve.base_local];
+        let rows: Vec<usize> = (0..x.len()).filter(|&j| j != rve.base_local).collect();
+        let rho = rows.iter().map(|&j| (x[j] - xb).norm()).fold(0.0, f64::max);
+        let m = order.per_component();
+        let mut a = DMatrix::<f64>::zeros(rows.len(), m);
+        for (r, &j) in rows.iter().enumerate() {
+            let s = (x[j] - xb) / rho;
+            let (p, q) = (s.x, s.y);
+            let mono = [1.0, p, q, p * p, p * q, q * q, p * p * p, p * p * q, p * q * q, q * q * q];
+            for c in 0..m {
+                a[(r, c)] = mono[c];
+            }
+        }
+        let svd = a.svd(true, true);
+        let smax = svd.singular_values.max();
+        let pinv = svd
+            .pseudo_inverse(1e-12 * smax)
+            .map_err(|_| FitError::Degenerate {
+                order,
+                rank: 0,
+                needed: m,
+                minimum: order.min_particles(PairSet::Base(0)),
+            })?;
+        let mut flat = Vec::with_capacity(m * rows.len());
+        for c in 0..m {
+            for r in 0..rows.len() {
+                flat.push(pinv[(c, r)]);
+            }
+        }
+        Ok(PreparedFit {
+            order,
+            base_local: rve.base_local,
+            rho,
+            rows,
+            pinv: flat,
+        })
+    }
+
+    /// Fits the members' displacements `u = x − X` into `fit` (the same fields as
+    /// [`GradientFitter::fit_into`]).
+    pub fn fit_into(&self, x: &[Vec2], u: &[Vec2], fit: &mut GradientFit) {
+        let m = self.order.per_component();
+        let nr = self.rows.len();
+        let origin = x[self.base_local];
+        let u0 = u[self.base_local];
+        let mut coef = [[0.0f64; 10]; 2];
+        for (c, row) in self.pinv.chunks_exact(nr).enumerate().take(m) {
+            let (mut sx, mut sy) = (0.0, 0.0);
+            for (&w, &j) in row.iter().zip(&self.rows) {
+                let d = u[j] - u0;
+                sx += w * d.x;
+                sy += w * d.y;
+            }
+            coef[0][c] = sx;
+            coef[1][c] = sy;
+        }
+        let (r1, r2, r3) = (self.rho, self.rho * self.rho, self.rho * self.rho * self.rho);
+        fit.order = self.order;
+        fit.pairs = PairSet::Base(self.base_local);
+        fit.origin = origin;
+        fit.h = Matrix2::zeros();
+        fit.g = [Matrix2::zeros(); 2];
+        fit.k = [[0.0; 4]; 2];
+        for i in 0..2 {
+            let c = &coef[i];
+            fit.w_mean[i] = c[0];
+            fit.h[(i, 0)] = c[1] / r1;
+            fit.h[(i, 1)] = c[2] / r1;
+            if m > 3 {
+                fit.g[i] = Matrix2::new(2.0 * c[3] / r2, c[4] / r2, c[4] / r2, 2.0 * c[5] / r2);
+            }
+            if m > 6 {
+                fit.k[i] = [6.0 * c[6] / r3, 2.0 * c[7] / r3, 2.0 * c[8] / r3, 6.0 * c[9] / r3];
+            }
+        }
+        fit.dx.clear();
+        fit.dx.extend(x.iter().map(|p| p - origin));
+        fit.du.clear();
+        fit.du.extend(u.iter().map(|p| p - u0));
+        fit.residuals.clear();
+        fit.residuals.resize(x.len(), Vec2::zeros());
+        for &j in &self.rows {
+            fit.residuals[j] = fit.du[j] - fit.w_mean - fit.eval(&fit.dx[j]);
+        }
+    }
+}
+
+/// [`gradient`] with a [`PreparedFit`] of the same RVE.
+pub fn gradient_prepared(
+    rve: &Rve,
+    asm: &Assembly,
+    state: &State<'_>,
+    loads: &Loads,
+    prepared: &PreparedFit,
+    scratch: &mut GradientScratch,
+) -> GradientAverages {
+    let xr = asm.centres();
+    scratch.x.clear();
+    scratch.u.clear();
+    for &m in &rve.members {
+        scratch.x.push(xr[m]);
+        scratch.u.push(state.x[m] - xr[m]);
+    }
+    prepared.fit_into(&scratch.x, &scratch.u, &mut scratch.fit);
+    averages(rve, state, loads, prepared.order, &scratch.fit)
 }

@@ -53,9 +53,8 @@ use crate::scene::homogenization::{AdjustmentKind, HomogenizationSection, min_si
 use meshes::plot::{LinePlot, MapPlot, Series as PlotSeries};
 use meshes::vtk::{Field, Grid, Series};
 use micro_dem::geometry::{Polygon, Vec2, convex_hull};
-use micro_dem::homogenize::gradient::FitOrder;
-use micro_dem::homogenize::gradient_stress::{GradientScratch, gradient};
-use micro_dem::homogenize::micropolar::{Adjustment, Loads, MicropolarOptions, micropolar};
+use micro_dem::homogenize::gradient::{FitError, FitOrder};
+use micro_dem::homogenize::micropolar::{Adjustment, MicropolarOptions};
 use micro_dem::homogenize::pass::{Homogenizer, PassOptions, RveResult};
 use micro_dem::homogenize::rve::{Assembly, Rve, RveSize, base_particles};
 use micro_dem::homogenize::{EXTERNAL, InteractionKind, InteractionSet, PairInteraction, State};
@@ -319,44 +318,27 @@ impl Homogenization {
             })
             .collect();
         orders.sort();
-        // Rank check of every fit on the reference state.
+        // Every fit prepared once (its design matrix is the reference geometry's), with the
+        // rank check that refuses an RVE too small for the order.
         let n = asm.len();
-        let x0: Vec<Vec2> = asm.centres().to_vec();
-        let phi0 = vec![0.0; n];
-        let st = State {
-            x: &x0,
-            phi: &phi0,
-            v: None,
-            omega: None,
-            inertia: None,
-        };
-        let empty = InteractionSet::new();
-        let mut loads = Loads::default();
-        let mut gs = GradientScratch::default();
-        for rve in &rves {
-            let _ = micropolar(
-                rve,
-                &asm,
-                &st,
-                &empty,
-                &MicropolarOptions::default(),
-                &mut loads,
-            );
-            for &o in &orders {
-                if let Err(e) = gradient(rve, &asm, &st, &loads, o, &mut gs) {
-                    return Err(input(
-                        file,
-                        "homogenization.orders",
-                        format!(
-                            "RVE_{} around particle {}: {e}; the smallest RVE for the {o} fit is RVE_{}",
-                            rve.size.0,
-                            rve.base,
-                            min_size_for_order(o as u32).max(rve.size.0 + 2)
-                        ),
-                    ));
-                }
-            }
-        }
+        let mut engine = Homogenizer::new();
+        engine.prepare(&rves, &asm, &orders).map_err(|e| {
+            input(
+                file,
+                "homogenization.orders",
+                format!(
+                    "RVE_{} around particle {}: {}; the smallest RVE for the {} fit is RVE_{}",
+                    e.size,
+                    e.base,
+                    e.error,
+                    match &e.error {
+                        FitError::TooFewParticles { order, .. } | FitError::Degenerate { order, .. } => order.to_string(),
+                        _ => "gradient".into(),
+                    },
+                    min_size_for_order(orders.last().map_or(1, |o| *o as u32)).max(e.size + 2)
+                ),
+            )
+        })?;
         let biaxial = biaxial_walls;
         let prescribed: Vec<usize> = (0..n)
             .filter(|&k| [Dof::X, Dof::Y, Dof::Phi].iter().any(|&d| sim.is_prescribed(k, d)))
@@ -395,7 +377,7 @@ impl Homogenization {
             dropped,
             rves,
             margin,
-            engine: Homogenizer::new(),
+            engine,
             inter: InteractionSet::new(),
             x: vec![Vec2::zeros(); n],
             phi: vec![0.0; n],
