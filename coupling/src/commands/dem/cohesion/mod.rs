@@ -325,6 +325,19 @@ pub fn run(
         max_steps,
     } = build(&loaded.name, s)?;
     let n = sim.len();
+    // [homogenization] (hook; ../homogenization.rs).
+    let mut hz = match &s.homogenization {
+        Some(_) => Some(super::homogenization::Homogenization::new(
+            &loaded.name,
+            s,
+            &sim,
+            &tess.cells,
+            Some(&outline),
+            None,
+        )?),
+        None => None,
+    };
+    let mut hz_s = 0.0;
     let dmg = s.damage.clone().unwrap_or_default();
     let every = s.output.curve_every;
     let vtk_every = s.output.vtk_every;
@@ -372,6 +385,10 @@ pub fn run(
         record(&sim, &mut cols, &mut gauge_hist);
         frames.push(out, &sim)?;
         push_bonds(&sim, &mut bond_frames)?;
+        if let Some(h) = hz.as_mut() {
+            let x = measure(&loading, &sim, None).0;
+            h.sample(&mut sim, x, out)?;
+        }
     }
     let pb = progress(max_steps, s.test.name());
     while failure.is_none() && sim.steps() < max_steps {
@@ -404,6 +421,13 @@ pub fn run(
         if dmg.bonds_every > 0 && st.is_multiple_of(dmg.bonds_every) {
             push_bonds(&sim, &mut bond_frames)?;
         }
+        if let Some(h) = hz.as_mut()
+            && (st.is_multiple_of(h.every()) || reached || fell)
+        {
+            let t = Instant::now();
+            h.sample(&mut sim, x, out)?;
+            hz_s += t.elapsed().as_secs_f64();
+        }
         if st.is_multiple_of(1000) {
             pb.set_position(st);
         }
@@ -413,7 +437,14 @@ pub fn run(
         }
     }
     pb.finish_and_clear();
-    let loop_s = loop_start.elapsed().as_secs_f64();
+    // The homogenization passes are not DEM throughput.
+    let loop_s = loop_start.elapsed().as_secs_f64() - hz_s;
+    if let (Some(h), None) = (hz.as_mut(), &failure)
+        && h.last_step() != Some(sim.steps())
+    {
+        let x = measure(&loading, &sim, None).0;
+        h.sample(&mut sim, x, out)?;
+    }
     if failure.is_none() && cols[0].last().copied() != Some(sim.steps() as f64) {
         record(&sim, &mut cols, &mut gauge_hist);
     }
@@ -773,6 +804,9 @@ pub fn run(
         }
     }
     summary.results = results;
+    if let Some(h) = &hz {
+        h.finish(out, &mut summary.results)?;
+    }
     let t = sim.timers();
     let mut tm = Map::new();
     put(&mut tm, "broad_phase", t.broad_phase)?;
