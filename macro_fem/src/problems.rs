@@ -4,7 +4,7 @@
 
 use crate::analytic::HoleField;
 use crate::assembly::Model;
-use crate::bc::{BoundaryConditions, Component, Load};
+use crate::bc::{Axis, BoundaryConditions, Component, Load, Symmetry};
 use crate::element::ElementType;
 use crate::error::FemError;
 use crate::material::{
@@ -121,7 +121,16 @@ impl HoleProblem {
     /// free, and the loading on "right"/"top".
     pub fn bc(&self, formulation: Formulation) -> BoundaryConditions {
         let mut bc = BoundaryConditions {
-            symmetry: vec!["left".into(), "bottom".into()],
+            symmetry: vec![
+                Symmetry {
+                    group: "left".into(),
+                    normal: Some(Axis::X),
+                },
+                Symmetry {
+                    group: "bottom".into(),
+                    normal: Some(Axis::Y),
+                },
+            ],
             ..Default::default()
         };
         match self.loading {
@@ -287,15 +296,50 @@ pub struct BiaxialProblem {
     pub imperfection: Imperfection,
 }
 
+/// Solver and path settings of a localization run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathSettings {
+    pub options: SolverOptions,
+    pub arc: crate::solve::arclength::ArcLengthOptions,
+    /// Stop once the force has fallen below this fraction of its peak (after the peak).
+    pub stop_fraction: f64,
+    /// Stop past this load factor.
+    pub max_lambda: f64,
+}
+
+/// Whether `group` exists and every one of its nodes that carries `c` has it prescribed
+/// (and at least one does).
+pub fn prescribes(model: &Model, group: &str, c: Component) -> bool {
+    let Some(g) = model.mesh.group(group, None) else {
+        return false;
+    };
+    let dofs: Vec<usize> = model
+        .mesh
+        .nodes_in(g)
+        .into_iter()
+        .filter_map(|n| model.dofs.dof(n, c))
+        .collect();
+    !dofs.is_empty() && dofs.iter().all(|&d| model.free[d].is_none())
+}
+
 /// Result of a localization run.
 #[derive(Debug, Clone, Default)]
 pub struct LocalizationResult {
     /// (top displacement, axial force) after every converged step.
     pub curve: Vec<(f64, f64)>,
     pub peak_force: f64,
-    /// Band width from the damage field at the end ([`band_width_across`] for the 1D shear
-    /// kinematics, else [`band_width`]).
+    /// Band width at the post-peak stage where the force is `stage_fraction` of its peak
+    /// (linear interpolation between the two converged steps around it): the width of the
+    /// region above half the peak equivalent strain across the band line fitted to the
+    /// damage ([`measure_band`]; for the 1D shear kinematics [`band_width_across`]).
     pub band_width: f64,
+    /// The same from the damage field (d above half its peak), which also counts the damage
+    /// spread before the band formed.
+    pub band_damage_width: f64,
+    /// The band line at the last measured step.
+    pub band: BandMeasure,
+    /// Force / peak force at which the widths are given.
+    pub stage_fraction: f64,
     pub max_damage: f64,
     pub steps: usize,
     pub reports: Vec<crate::solve::StepReport>,
@@ -306,39 +350,109 @@ pub struct LocalizationResult {
     pub completed: bool,
 }
 
-/// Width of the localized band from a Gauss-point scalar field `d` (damage): the region
-/// R = {d > ½ max d}, its area A and the larger eigenvalue I₁ of its second-moment tensor;
-/// a strip of length L and width w has I₁ = A L²/12, so w = A / √(12 I₁ / A). `area[i]` is the
-/// quadrature weight × det J of point i.
-pub fn band_width(x: &[[f64; 2]], d: &[f64], area: &[f64]) -> f64 {
-    let dmax = d.iter().cloned().fold(0.0, f64::max);
-    if dmax <= 0.0 {
-        return 0.0;
+/// A straight band fitted to a Gauss-point scalar field (damage) and its width measured
+/// across it ([`measure_band`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BandMeasure {
+    /// Width perpendicular to the band line.
+    pub width: f64,
+    /// Direction of the band line, degrees from the x axis in (−90°, 90°].
+    pub angle_deg: f64,
+    /// A point on the band line (the centroid of the fitted region).
+    pub center: [f64; 2],
+    /// Length of the part of the band the width was measured on.
+    pub measured_length: f64,
+}
+
+/// Fits the band line to the region R = {f > ½ max f} of the field `fit` (damage) —
+/// centroid and principal direction of its area (quadrature weight × det J per point, `area`),
+/// refitted once on the points of R within three widths of the first line, which drops
+/// damage away from the band — and measures the band width across that line from the field
+/// `field` (damage or equivalent strain): in the central strip |s| ≤ s₀ along the line
+/// (s₀ = `central` × the half length √(3 I₁/A) of R, I₁ its larger second moment: a strip of
+/// length L has I₁ = A L²/12), among the points within two fitted widths of the line, the
+/// area where `field` exceeds half its peak in that strip, divided by the strip length 2 s₀.
+/// The band's ends (at free edges, platens, the imperfection) do not enter.
+pub fn measure_band(
+    x: &[[f64; 2]],
+    fit: &[f64],
+    field: &[f64],
+    area: &[f64],
+    central: f64,
+) -> BandMeasure {
+    let fmax = fit.iter().cloned().fold(0.0, f64::max);
+    if fmax <= 0.0 {
+        return BandMeasure::default();
     }
-    let mut a = 0.0;
-    let mut c = [0.0; 2];
-    for i in 0..x.len() {
-        if d[i] > 0.5 * dmax {
-            a += area[i];
-            c[0] += area[i] * x[i][0];
-            c[1] += area[i] * x[i][1];
+    let inside: Vec<usize> = (0..x.len()).filter(|&i| fit[i] > 0.5 * fmax).collect();
+    let along =
+        |i: usize, c: [f64; 2], t: [f64; 2]| (x[i][0] - c[0]) * t[0] + (x[i][1] - c[1]) * t[1];
+    let across =
+        |i: usize, c: [f64; 2], t: [f64; 2]| (x[i][0] - c[0]) * t[1] - (x[i][1] - c[1]) * t[0];
+    // Line fit: (centroid, direction, strip half length s₀, width of R in the strip).
+    let line = |pts: &[usize]| {
+        let a: f64 = pts.iter().map(|&i| area[i]).sum();
+        let mut c = [0.0; 2];
+        for &i in pts {
+            c[0] += area[i] * x[i][0] / a;
+            c[1] += area[i] * x[i][1] / a;
         }
-    }
-    c = [c[0] / a, c[1] / a];
-    let mut m = [0.0; 3];
-    for i in 0..x.len() {
-        if d[i] > 0.5 * dmax {
+        let mut m = [0.0; 3];
+        for &i in pts {
             let (dx, dy) = (x[i][0] - c[0], x[i][1] - c[1]);
             m[0] += area[i] * dx * dx;
             m[1] += area[i] * dx * dy;
             m[2] += area[i] * dy * dy;
         }
+        let tr = 0.5 * (m[0] + m[2]);
+        let det = m[0] * m[2] - m[1] * m[1];
+        let i1 = tr + (tr * tr - det).max(0.0).sqrt();
+        let t = if m[1].abs() > 1e-14 * tr {
+            let v = [i1 - m[2], m[1]];
+            let n = v[0].hypot(v[1]);
+            [v[0] / n, v[1] / n]
+        } else if m[0] >= m[2] {
+            [1.0, 0.0]
+        } else {
+            [0.0, 1.0]
+        };
+        let s0 = central * (3.0 * i1 / a).sqrt();
+        let in_strip: f64 = pts
+            .iter()
+            .filter(|&&i| along(i, c, t).abs() <= s0)
+            .map(|&i| area[i])
+            .sum();
+        (c, t, s0, in_strip / (2.0 * s0))
+    };
+    let (c, t, _, w) = line(&inside);
+    let near: Vec<usize> = inside
+        .iter()
+        .copied()
+        .filter(|&i| across(i, c, t).abs() <= 3.0 * w)
+        .collect();
+    let (c, t, s0, w_fit) = line(&near);
+    let strip: Vec<usize> = (0..x.len())
+        .filter(|&i| along(i, c, t).abs() <= s0 && across(i, c, t).abs() <= 2.0 * w_fit)
+        .collect();
+    let peak = strip.iter().map(|&i| field[i]).fold(0.0, f64::max);
+    let width = strip
+        .iter()
+        .filter(|&&i| field[i] > 0.5 * peak)
+        .map(|&i| area[i])
+        .sum::<f64>()
+        / (2.0 * s0);
+    let mut angle = t[1].atan2(t[0]).to_degrees();
+    if angle <= -90.0 {
+        angle += 180.0;
+    } else if angle > 90.0 {
+        angle -= 180.0;
     }
-    let tr = 0.5 * (m[0] + m[2]);
-    let det = m[0] * m[2] - m[1] * m[1];
-    let i1 = tr + (tr * tr - det).max(0.0).sqrt();
-    let len = (12.0 * i1 / a).sqrt();
-    a / len
+    BandMeasure {
+        width,
+        angle_deg: angle,
+        center: c,
+        measured_length: 2.0 * s0,
+    }
 }
 
 /// Width of a band that crosses a specimen of width `length` (e.g. the horizontal band of the
@@ -421,66 +535,140 @@ impl BiaxialProblem {
         options: SolverOptions,
         stop_fraction: f64,
         max_lambda: f64,
+        on_step: impl FnMut(&Solver<'_, crate::material::MicropolarDamage>, &crate::solve::StepReport),
+    ) -> Result<LocalizationResult, FemError> {
+        let settings = PathSettings {
+            options,
+            arc: crate::solve::arclength::ArcLengthOptions::default(),
+            stop_fraction,
+            max_lambda,
+        };
+        self.run_with(mesh, element, &self.bc(), &settings, on_step)
+    }
+
+    /// [`Self::run`] with the conditions `bc` (e.g. [`Self::bc`] plus a scene's own) and the
+    /// path settings. The response force is the reaction on "top" (−R_y, or R_x in shear),
+    /// so "top" must prescribe that component.
+    pub fn run_with(
+        &self,
+        mesh: Mesh,
+        element: ElementType,
+        bc: &BoundaryConditions,
+        settings: &PathSettings,
         mut on_step: impl FnMut(
             &Solver<'_, crate::material::MicropolarDamage>,
             &crate::solve::StepReport,
         ),
     ) -> Result<LocalizationResult, FemError> {
         let mat = self.material();
-        let model = Model::new(mesh, element, Formulation::Micropolar, &self.bc())?;
-        let mut s = Solver::new(&model, &mat, options)?;
+        let model = Model::new(mesh, element, Formulation::Micropolar, bc)?;
+        let comp = if self.shear {
+            Component::Ux
+        } else {
+            Component::Uy
+        };
+        if !prescribes(&model, "top", comp) {
+            return Err(FemError::Input(format!(
+                "the response force of the biaxial problem is the {} reaction on `top`: the conditions must prescribe {} on `top`",
+                comp.name(),
+                comp.name()
+            )));
+        }
+        let mut s = Solver::new(&model, &mat, settings.options)?;
         let mut curve = Vec::new();
-        let mut peak: f64 = 0.0;
+        let peak = std::cell::Cell::new(0.0f64);
         let delta = self.top_displacement;
+        let (stop_fraction, max_lambda) = (settings.stop_fraction, settings.max_lambda);
+        // Post-peak states near the stage: (force, band, damage width).
+        let mut states: Vec<(f64, BandMeasure, f64)> = Vec::new();
         let end = s.arclength(
-            crate::solve::arclength::ArcLengthOptions::default(),
+            settings.arc,
             |s| {
                 let f = self.force(s);
-                peak = peak.max(f);
-                (peak > 0.0 && f < stop_fraction * peak && f < peak) || s.lambda > max_lambda
+                let pk = peak.get();
+                (pk > 0.0 && f < stop_fraction * pk && f < pk) || s.lambda > max_lambda
             },
             |s, rep| {
                 let f = self.force(s);
+                peak.set(peak.get().max(f));
                 curve.push((s.lambda * delta, f));
+                let pk = peak.get();
+                if pk > 0.0 && f < pk && f <= (stop_fraction + 0.1) * pk {
+                    let g = s.gauss_output();
+                    let (b, dw) = self.band_of(&g, &s.model.nodes);
+                    states.push((f, b, dw));
+                }
                 on_step(s, rep);
             },
         )?;
         let g = s.gauss_output();
-        let ngp = model.rule.len();
         let nh = g.history_names.len();
-        let d: Vec<f64> = (0..g.x.len()).map(|i| g.history[i * nh]).collect();
-        let mut area = Vec::with_capacity(g.x.len());
-        for e in &model.elements {
-            let xs: Vec<[f64; 2]> = e.nodes.iter().map(|&n| model.nodes[n]).collect();
-            let sc = crate::element::size_scale(&xs);
-            for q in 0..ngp {
-                let pd =
-                    crate::element::eval_point(&model.etype, &xs, model.rule.points[q], e.id, sc)
-                        .map_err(|e| FemError::Input(e.to_string()))?;
-                area.push(model.rule.weights[q] * pd.det_j);
+        let d_max = (0..g.x.len())
+            .map(|i| g.history[i * nh])
+            .fold(0.0, f64::max);
+        let pk = peak.get();
+        let target = stop_fraction * pk;
+        let (band, width, dwidth, stage) = match states.len() {
+            0 => {
+                let (b, dw) = self.band_of(&g, &model.nodes);
+                let f = self.force(&s);
+                (b, b.width, dw, f / pk.max(1e-300))
             }
-        }
-        let bw = if self.constrain_uy {
-            let (lo, hi) = model
-                .nodes
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                    (a.min(p[0]), b.max(p[0]))
-                });
-            band_width_across(&d, &area, hi - lo)
-        } else {
-            band_width(&g.x, &d, &area)
+            n => {
+                let (fb, bb, db) = states[n - 1];
+                match states[..n - 1].last() {
+                    Some(&(fa, ba, da)) if fa >= target && fb < target && fa > fb => {
+                        let t = (fa - target) / (fa - fb);
+                        (
+                            bb,
+                            ba.width + t * (bb.width - ba.width),
+                            da + t * (db - da),
+                            stop_fraction,
+                        )
+                    }
+                    _ => (bb, bb.width, db, fb / pk.max(1e-300)),
+                }
+            }
         };
         Ok(LocalizationResult {
-            peak_force: curve.iter().map(|c| c.1).fold(0.0, f64::max),
+            peak_force: pk,
             curve,
-            band_width: bw,
-            max_damage: d.iter().cloned().fold(0.0, f64::max),
+            band_width: width,
+            band_damage_width: dwidth,
+            band,
+            stage_fraction: stage,
+            max_damage: d_max,
             steps: s.reports.len(),
             reports: s.reports.clone(),
             u: s.u.clone(),
             gauss: g,
             completed: end == crate::solve::newton::PathEnd::Completed,
         })
+    }
+
+    /// The band of a Gauss-point output: the line fitted to the damage, the width from the
+    /// equivalent strain (returned in the measure) and from the damage; with the 1D shear
+    /// kinematics, the areas above half the peak divided by the specimen width.
+    fn band_of(&self, g: &crate::solve::GaussOutput, nodes: &[[f64; 2]]) -> (BandMeasure, f64) {
+        let nh = g.history_names.len();
+        let d: Vec<f64> = (0..g.x.len()).map(|i| g.history[i * nh]).collect();
+        let k: Vec<f64> = (0..g.x.len()).map(|i| g.history[i * nh + 1]).collect();
+        if self.constrain_uy {
+            let (lo, hi) = nodes
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    (a.min(p[0]), b.max(p[0]))
+                });
+            let b = BandMeasure {
+                width: band_width_across(&k, &g.area, hi - lo),
+                angle_deg: 0.0,
+                center: [0.5 * (lo + hi), 0.0],
+                measured_length: hi - lo,
+            };
+            (b, band_width_across(&d, &g.area, hi - lo))
+        } else {
+            let b = measure_band(&g.x, &d, &k, &g.area, 0.5);
+            (b, measure_band(&g.x, &d, &d, &g.area, 0.5).width)
+        }
     }
 }

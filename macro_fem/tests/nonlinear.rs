@@ -62,28 +62,125 @@ fn band(l_b: f64, n: usize) -> (f64, macro_fem::problems::LocalizationResult) {
     (r.band_width, r)
 }
 
-/// With l_b = 0.02 (c = l_b/N = 0.04) the band width (area of d > ½ d_max per unit width,
-/// at the post-peak state where the force is half its peak) changes by < 10 % over three
-/// refinements; with l_b = 1e-4 it shrinks with the element size.
-#[test]
-fn band_width_is_mesh_objective_with_l_b_and_shrinks_without() {
-    let w: Vec<f64> = [20, 40, 80].iter().map(|&n| band(0.02, n).0).collect();
-    let spread = (w.iter().cloned().fold(f64::MIN, f64::max)
-        - w.iter().cloned().fold(f64::MAX, f64::min))
-        / w[2];
-    println!(
-        "l_b = 0.02: band widths {w:?} (spread {:.1} %)",
-        100.0 * spread
-    );
-    assert!(spread < 0.10, "regularized band widths {w:?}");
-    let local: Vec<f64> = [10, 20, 40].iter().map(|&n| band(1e-4, n).0).collect();
-    println!("l_b = 1e-4: band widths {local:?}");
+/// The biaxial specimen (1 × 1.5, smooth platens, free sides, compression) with the damage
+/// law and an imperfection at the bottom-left corner (k0 lowered by 10 % in a Gaussian spot
+/// of radius 0.1): a single band forms from the corner and crosses to the right side.
+fn biaxial(l_b: f64) -> BiaxialProblem {
+    BiaxialProblem {
+        shear: false,
+        constrain_uy: false,
+        top_displacement: 0.01,
+        confinement: 0.0,
+        material: Engineering {
+            e: 1000.0,
+            nu: 0.2,
+            n: 0.5,
+            l_b,
+        },
+        damage: DamageParams {
+            k0: 1e-3,
+            k_f: 1e-2,
+            exponential: true,
+            d_max: 0.99,
+        },
+        imperfection: Imperfection {
+            center: [0.0, 0.0],
+            radius: 0.1,
+            factor: 0.9,
+        },
+    }
+}
+
+fn biaxial_band(l_b: f64, nx: usize) -> macro_fem::problems::LocalizationResult {
+    let et = ElementType::parse("Q9/Q4").unwrap();
+    let ny = 3 * nx / 2;
+    let mesh =
+        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 1.5], [nx, ny], [1.0, 1.0]).unwrap();
+    let p = biaxial(l_b);
+    let r = p
+        .run(
+            mesh,
+            et,
+            SolverOptions {
+                max_steps: 300,
+                ..Default::default()
+            },
+            0.7,
+            5.0,
+            |_, _| {},
+        )
+        .unwrap();
     assert!(
-        local[1] < 0.75 * local[0] && local[2] < 0.9 * local[1],
-        "local band widths {local:?}"
+        r.completed,
+        "l_b = {l_b}, nx = {nx}: path did not reach 70 % of the peak"
     );
-    // The regularized band is wider than the local one on the same mesh.
-    assert!(w[0] > 1.5 * local[1]);
+    r
+}
+
+/// Localization on the biaxial specimen itself. The band line is fitted to the damage and its
+/// width measured across it, in its central half, as the width of the region above half the
+/// peak equivalent strain, at the post-peak stage where the force is 70 % of its peak
+/// (`problems::measure_band`, interpolated between the two steps around that stage), on
+/// three meshes (Q9/Q4, 16, 20 and 24 cells across). With l_b = 0.02 the band (≈ 0.20, i.e.
+/// ≥ 3 Q9 elements = 6 node spacings on the coarsest mesh) changes by at most 10 % (observed
+/// 1.6 %); with l_b = 1e-4 (local) it shrinks with the mesh (one element on every mesh:
+/// 0.066, 0.053, 0.044). Both are single bands inclined at ≈ 42° from the x axis (asserted
+/// within 30°–50°).
+#[test]
+fn biaxial_band_width_is_mesh_objective_with_l_b_and_shrinks_without() {
+    let meshes = [16, 20, 24];
+    let mut report = String::new();
+    let mut widths = [Vec::new(), Vec::new()];
+    for (k, l_b) in [0.02, 1e-4].into_iter().enumerate() {
+        for nx in meshes {
+            let r = biaxial_band(l_b, nx);
+            report.push_str(&format!(
+                "l_b = {l_b:e}, nx = {nx}: band width {:.4} ({:.1} elements; damage width {:.4}) at {:.0} % of the peak {:.4}, angle {:.1}°, {} steps\n",
+                r.band_width,
+                r.band_width * nx as f64,
+                r.band_damage_width,
+                100.0 * r.stage_fraction,
+                r.peak_force,
+                r.band.angle_deg,
+                r.steps
+            ));
+            assert!(
+                (30.0..=50.0).contains(&r.band.angle_deg),
+                "not an inclined band\n{report}"
+            );
+            assert!((r.stage_fraction - 0.7).abs() < 1e-9, "{report}");
+            widths[k].push(r.band_width);
+        }
+    }
+    println!("{report}");
+    let w = &widths[0];
+    let (lo, hi) = (
+        w.iter().cloned().fold(f64::MAX, f64::min),
+        w.iter().cloned().fold(f64::MIN, f64::max),
+    );
+    assert!(
+        (hi - lo) / lo <= 0.10,
+        "regularized band widths {w:?}\n{report}"
+    );
+    assert!(
+        w[0] * meshes[0] as f64 >= 3.0,
+        "coarsest mesh does not resolve the band\n{report}"
+    );
+    let loc = &widths[1];
+    assert!(
+        loc[1] < 0.9 * loc[0] && loc[2] < 0.9 * loc[1],
+        "local band widths {loc:?}\n{report}"
+    );
+    // The local band follows the mesh: its width in elements stays put while the element shrinks.
+    let cells: Vec<f64> = loc.iter().zip(meshes).map(|(w, n)| w * n as f64).collect();
+    assert!(
+        cells.iter().cloned().fold(f64::MIN, f64::max)
+            / cells.iter().cloned().fold(f64::MAX, f64::min)
+            < 1.25,
+        "{cells:?}\n{report}"
+    );
+    // The regularized band is wider than the local one on the finest mesh.
+    assert!(w[2] > 1.5 * loc[2], "{report}");
 }
 
 /// The local run on the fine mesh snaps back: arc-length follows the displacement decreasing
@@ -216,4 +313,133 @@ fn results_are_bitwise_independent_of_the_thread_count() {
     let l2 = pool(2).install(run_layer);
     assert_eq!(l1.u, l2.u);
     assert_eq!(l1.curve, l2.curve);
+}
+
+/// Energy dissipated per unit area by a Gauss point of the local law (l_b → 0) that loaded
+/// monotonically to k: ∫ W_dev ḋ dt with W_dev = (μ/2) ε_eq² = (μ/2) k on the loading
+/// surface, i.e. ∫_{k0}^{k} (μ/2) s² d′(s) ds (Simpson, 2000 intervals).
+fn point_dissipation(m: &macro_fem::material::MicropolarDamage, k0: f64, k: f64) -> f64 {
+    if k <= k0 {
+        return 0.0;
+    }
+    let n = 2000;
+    let h = (k - k0) / n as f64;
+    let f = |s: f64| 0.5 * m.constants.mu * s * s * m.damage(s, k0).1;
+    let mut sum = f(k0 + 1e-15 * k0) + f(k);
+    for i in 1..n {
+        sum += f(k0 + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    sum * h / 3.0
+}
+
+/// The local (l_b → 0) softening layer on the fine meshes (80 and 160 elements) where the
+/// cylindrical arc-length stalls at the bifurcation: the dissipation-based control traces the
+/// snap-back to half the peak, every step dissipates the energy it was asked to, and the
+/// dissipation summed over the steps (from forces and displacements, ½(f₀ᵀu₁ − f₁ᵀu₀)) equals
+/// the energy the damaged Gauss points dissipated according to the law (from their history
+/// alone) within 0.1 % — an equilibrium path on the softening branch, not an elastic
+/// unloading one. The cylindrical run either stops with a numerical failure that says where
+/// and when, or — if it completes — agrees (never a wrong result).
+#[test]
+fn dissipation_control_traces_the_local_snap_back_on_fine_meshes() {
+    use macro_fem::problems::PathSettings;
+    use macro_fem::solve::arclength::{ArcLengthOptions, PathControl};
+    for n in [80, 160] {
+        let p = layer_problem(1e-4);
+        let et = ElementType::parse("Q4/Q4").unwrap();
+        let mesh = structured::rectangle(et.cell_kind(), [0.0; 2], [0.1, 1.0], [1, n], [1.0, 1.0])
+            .unwrap();
+        let settings = |control| PathSettings {
+            options: SolverOptions {
+                max_steps: 400,
+                ..Default::default()
+            },
+            arc: ArcLengthOptions {
+                control,
+                // Steps of at most ¼ of the initial arc length: the path's dissipation
+                // ½(f₀ᵀu₁ − f₁ᵀu₀) is a second-order estimate per step, and the band points'
+                // strain grows by large factors per step after the peak (default steps:
+                // 1.8 %; ¼: 0.02 %; 1/16: < 0.01 %).
+                max_ratio: 0.25,
+                ..Default::default()
+            },
+            stop_fraction: 0.5,
+            max_lambda: 5.0,
+        };
+        let mut dissipated = Vec::new();
+        let r = p
+            .run_with(
+                mesh.clone(),
+                et,
+                &p.bc(),
+                &settings(PathControl::Auto),
+                |_, rep| dissipated.push((rep.control, rep.dissipated.unwrap())),
+            )
+            .unwrap();
+        assert!(r.completed, "n = {n}");
+        // Snap-back: after the peak the displacement decreases while the force drops.
+        let ipk = (0..r.curve.len())
+            .max_by(|&a, &b| r.curve[a].1.total_cmp(&r.curve[b].1))
+            .unwrap();
+        let back = r.curve[ipk..]
+            .iter()
+            .map(|c| c.0)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            back < 0.99 * r.curve[ipk].0,
+            "n = {n}: no snap-back {:?}",
+            r.curve
+        );
+        assert!(r.curve.last().unwrap().1 < 0.5 * r.peak_force);
+        assert!(dissipated.iter().any(|d| d.0 == "dissipation"));
+        assert!(
+            dissipated
+                .iter()
+                .all(|d| d.1 > -1e-12 * r.peak_force * 0.01),
+            "negative dissipation {dissipated:?}"
+        );
+        // Energy balance against the law.
+        let mat = p.material();
+        let nh = r.gauss.history_names.len();
+        let mut law = 0.0;
+        for i in 0..r.gauss.x.len() {
+            let k = r.gauss.history[i * nh + 1];
+            let k0 = mat.k0 * (mat.k0_factor)(r.gauss.x[i]);
+            law += r.gauss.area[i] * point_dissipation(&mat, k0, k);
+        }
+        let path: f64 = dissipated.iter().map(|d| d.1).sum();
+        println!(
+            "n = {n}: {} steps, peak {:.5}, snap-back to δ = {back:.3e} (peak at {:.3e}); dissipation path {path:.5e} vs law {law:.5e} ({:+.2} %)",
+            r.steps,
+            r.peak_force,
+            r.curve[ipk].0,
+            100.0 * (path / law - 1.0)
+        );
+        assert!(
+            (path / law - 1.0).abs() < 1e-3,
+            "n = {n}: path dissipation {path} vs law {law}"
+        );
+        // The cylindrical arc-length on the same mesh.
+        match p.run_with(
+            mesh,
+            et,
+            &p.bc(),
+            &settings(PathControl::Cylindrical),
+            |_, _| {},
+        ) {
+            Err(macro_fem::FemError::Numerical {
+                what,
+                location,
+                when,
+            }) => {
+                println!("n = {n}, cylindrical: {what} ({location}; {when})");
+                assert!(when.contains("arc-length step") && !location.is_empty());
+            }
+            Err(e) => panic!("n = {n}: cylindrical: {e}"),
+            Ok(c) => {
+                assert!(c.completed);
+                assert!((c.peak_force / r.peak_force - 1.0).abs() < 1e-3);
+            }
+        }
+    }
 }
