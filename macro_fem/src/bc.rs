@@ -347,6 +347,7 @@ impl BoundaryConditions {
         self.symmetry.extend(other.symmetry);
         self.loads.extend(other.loads);
         self.constant_loads.extend(other.constant_loads);
+        self.normal_gradient.extend(other.normal_gradient);
         self
     }
 
@@ -369,6 +370,15 @@ impl BoundaryConditions {
             if let Some(g) = l.group() {
                 v.push((g.to_string(), format!("{l:?}")));
             }
+        }
+        for n in &self.normal_gradient {
+            v.push((
+                n.group.clone(),
+                format!(
+                    "normal gradient ∂u/∂x_n = ({:?}, {:?}) on `{}`",
+                    n.value[0], n.value[1], n.group
+                ),
+            ));
         }
         v
     }

@@ -30,6 +30,9 @@ use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The second-gradient (`model = "gradient_elastic"`) runs.
+mod gradient;
+
 /// Runs a macro scene; with no scene, the embedded default scene.
 pub fn run(args: &SceneArgs) -> Result<()> {
     let src = args.source(None)?;
@@ -87,7 +90,7 @@ pub fn scene_mesh(sc: &FemScene, scene_path: Option<&Path>, name: &str) -> Resul
             )
             .map_err(bad)
         }
-        "shear_layer" => {
+        "shear_layer" | "bar" => {
             let (h, w) = (sc.height(), sc.width());
             let ny = sc.mesh.ny.unwrap_or(32);
             let r = sc.mesh.plate_grading.unwrap_or(1.0);
@@ -160,12 +163,18 @@ impl VtkOut {
             path: e.path.clone(),
             source: std::io::Error::other(e.message),
         };
+        if m.formulation == Formulation::Gradient {
+            gradient::add_nodal_fields(s, &mut g);
+        }
         self.mesh_series
             .push(&self.dir, "fem", time, &g)
             .map_err(io)?;
         let go = s.gauss_output();
         let mut c = Grid::gauss_cloud(go.x.clone(), &go.element_id, &go.point);
         c.add_point_field(Field::tensor("T", 4, go.stress.clone()));
+        if m.formulation == Formulation::Gradient {
+            gradient::add_gauss_fields(s, &go, &mut c);
+        }
         if m.formulation == Formulation::Micropolar {
             let mv: Vec<[f64; 2]> = go.couple.chunks(2).map(|c| [c[0], c[1]]).collect();
             c.add_point_field(Field::vector2("M", &mv));
@@ -254,6 +263,9 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             key.into(),
             v.map_or(Value::Null, |x| finite_json(x, key).unwrap_or(Value::Null)),
         );
+    }
+    if sc.is_gradient() {
+        gradient::material_constants(sc, &mut material);
     }
     summary
         .extra
@@ -480,6 +492,13 @@ fn listed_conditions(
                     m: c[0],
                 }
             }
+            "double_traction" => {
+                need(format!("load[{i}].group"), &l.group, Some(1))?;
+                Load::DoubleTraction {
+                    group: l.group.clone(),
+                    r: [c[0], c[1]],
+                }
+            }
             _ => {
                 need(format!("load[{i}].group"), &l.group, None)?;
                 Load::Point {
@@ -568,6 +587,9 @@ fn solve_scene(sc: &FemScene, mesh: Mesh, name: &str, vtk: &mut VtkOut) -> Resul
     let et = ElementType::parse(&sc.mesh.element).expect("validated");
     let k = constants(sc);
     let listed = listed_conditions(sc, &mesh, name)?;
+    if sc.is_gradient() {
+        return gradient::solve_scene(sc, mesh, et, listed, name, vtk);
+    }
     match sc.problem.as_str() {
         "plate_hole" => {
             let a = sc.hole_radius();

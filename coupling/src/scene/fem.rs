@@ -3,7 +3,7 @@
 //! ```toml
 //! kind = "fem"
 //! seed = 1
-//! problem = "plate_hole"          # "plate_hole" | "shear_layer" | "biaxial" | "general"
+//! problem = "plate_hole"          # "plate_hole" | "shear_layer" | "biaxial" | "general" | "bar"
 //! preset_conditions = true        # the problem's own supports and loads (false: only the lists)
 //! [run]
 //! max_steps = 100
@@ -14,7 +14,8 @@
 //! element = "Q9/Q4"               # see macro_fem::element (a `b` selects B̄: "Q9b/Q4")
 //! file = "plate.msh"              # optional gmsh mesh (else the built-in structured mesh)
 //! [material]
-//! model = "micropolar"            # "micropolar" | "elastic" | "micropolar_damage"
+//! model = "micropolar"            # "micropolar" | "elastic" | "micropolar_damage" |
+//!                                 # "gradient_elastic" (E, nu, l; see `fem_gradient`)
 //! E = 2600.0
 //! nu = 0.3
 //! N = 0.5
@@ -177,6 +178,8 @@ pub struct MaterialSection {
     pub softening: Option<String>,
     /// Upper bound of the damage (residual stiffness), default 0.99.
     pub d_max: Option<f64>,
+    /// gradient_elastic: the internal length l (cm) of the simplified gradient law.
+    pub l: Option<f64>,
 }
 
 /// `[loading]`.
@@ -202,6 +205,12 @@ pub struct Loading {
     pub imperfection_center: Option<[f64; 2]>,
     pub imperfection_radius: Option<f64>,
     pub imperfection_factor: Option<f64>,
+    /// gradient_elastic layer/bar: the plates' gradient conditions, "clamped" (u′ = 0 on
+    /// both, default), "bottom_clamped" (the top free of double traction) or "free".
+    pub plates: Option<String>,
+    /// gradient_elastic layer/bar with plates = "bottom_clamped": double traction R̄ on the
+    /// top plate (kN/cm), default 0.
+    pub top_double_traction: Option<f64>,
 }
 
 /// `[solver]`.
@@ -283,16 +292,20 @@ impl FemScene {
     pub fn is_damage(&self) -> bool {
         self.material.model == "micropolar_damage"
     }
+    pub fn is_gradient(&self) -> bool {
+        self.material.model == "gradient_elastic"
+    }
 }
 
 impl Validate for FemScene {
     fn validate(&self, v: &mut Validator) {
         self.run.validate(v);
         v.check(
-            ["plate_hole", "shear_layer", "biaxial", "general"].contains(&self.problem.as_str()),
+            ["plate_hole", "shear_layer", "biaxial", "general", "bar"]
+                .contains(&self.problem.as_str()),
             "problem",
             format!(
-                "must be \"plate_hole\", \"shear_layer\", \"biaxial\" or \"general\" (got \"{}\")",
+                "must be \"plate_hole\", \"shear_layer\", \"biaxial\", \"general\" or \"bar\" (got \"{}\")",
                 self.problem
             ),
         );
@@ -302,17 +315,22 @@ impl Validate for FemScene {
             et.is_some(),
             "mesh.element",
             format!(
-                "unknown element \"{}\": use T3, T6, Q4, Q8, Q9 (classical) or T6/T3, T6/T6, Q9/Q4, Q9/Q9, Q8/Q4, Q8/Q8, T3/T3, Q4/Q4 (micropolar), a `b` after the u shape for B̄",
+                "unknown element \"{}\": use T3, T6, Q4, Q8, Q9 (classical), T6/T3, T6/T6, Q9/Q4, Q9/Q9, Q8/Q4, Q8/Q8, T3/T3, Q4/Q4 (micropolar), a `b` after the u shape for B̄, or Q9F5L1, Q8F5L1, T6F4L1 (second gradient)",
                 self.mesh.element
             ),
         );
         let m = &self.material;
-        let models = ["micropolar", "elastic", "micropolar_damage"];
+        let models = [
+            "micropolar",
+            "elastic",
+            "micropolar_damage",
+            "gradient_elastic",
+        ];
         v.check(
             models.contains(&m.model.as_str()),
             "material.model",
             format!(
-                "must be \"micropolar\", \"elastic\" or \"micropolar_damage\" (got \"{}\")",
+                "must be \"micropolar\", \"elastic\", \"micropolar_damage\" or \"gradient_elastic\" (got \"{}\")",
                 m.model
             ),
         );
@@ -322,7 +340,9 @@ impl Validate for FemScene {
             "material.nu",
             format!("must lie in (−1, 0.5) (got {})", m.nu),
         );
-        if m.model != "elastic" {
+        if self.is_gradient() {
+            self.validate_gradient(v);
+        } else if m.model != "elastic" {
             v.in_half_open("material.N", m.n, 0.0, 1.0);
             v.non_negative("material.l_b", m.l_b);
             if let Some(et) = et {
@@ -339,10 +359,13 @@ impl Validate for FemScene {
             }
         } else if let Some(et) = et {
             v.check(
-                et.phi.is_none(),
+                et.phi.is_none() && !et.is_gradient(),
                 "mesh.element",
                 "the classical \"elastic\" material needs a classical element (T3, T6, Q4, Q8, Q9)",
             );
+        }
+        if !self.is_gradient() {
+            self.refuse_gradient_keys(v);
         }
         if self.is_damage() {
             match m.k0 {
@@ -527,8 +550,13 @@ impl FemScene {
     /// Static checks of `[[bc]]`, `[[load]]`, `[[symmetry]]` and the monitor (the groups are
     /// checked against the mesh when it is built).
     fn validate_conditions(&self, v: &mut Validator) {
-        let classical = self.material.model == "elastic";
-        let components = ["ux", "uy", "phi"];
+        // Without φ: the classical and the second-gradient materials.
+        let classical = self.material.model == "elastic" || self.is_gradient();
+        let components: &[&str] = if self.is_gradient() {
+            &["ux", "uy", "dux_dx", "dux_dy", "duy_dx", "duy_dy"]
+        } else {
+            &["ux", "uy", "phi"]
+        };
         for (i, b) in self.bc.iter().enumerate() {
             let k = |f: &str| format!("bc[{i}].{f}");
             v.check(
@@ -540,7 +568,9 @@ impl FemScene {
                 components.contains(&b.component.as_str()),
                 &k("component"),
                 format!(
-                    "must be \"ux\", \"uy\" or \"phi\" (got \"{}\")",
+                    "must be one of {} for model = \"{}\" (got \"{}\")",
+                    components.join(", "),
+                    self.material.model,
                     b.component
                 ),
             );
@@ -583,10 +613,18 @@ impl FemScene {
                         "a point moment needs a micropolar material",
                     );
                 }
+                "double_traction" => {
+                    v.check(n == 2, &k("components"), "double_traction: [R_x, R_y]");
+                    v.check(
+                        self.is_gradient(),
+                        &k("kind"),
+                        "a double traction needs model = \"gradient_elastic\"",
+                    );
+                }
                 other => v.fail(
                     &k("kind"),
                     format!(
-                        "must be \"traction\", \"couple_traction\" or \"point\" (got \"{other}\")"
+                        "must be \"traction\", \"couple_traction\", \"point\" or \"double_traction\" (got \"{other}\")"
                     ),
                 ),
             }
@@ -625,7 +663,7 @@ impl FemScene {
             v.check(
                 components.contains(&c.as_str()),
                 "output.monitor_component",
-                format!("must be \"ux\", \"uy\" or \"phi\" (got \"{c}\")"),
+                format!("must be one of {} (got \"{c}\")", components.join(", ")),
             );
         }
         v.check(

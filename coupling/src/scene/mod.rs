@@ -9,6 +9,7 @@
 //! the rule.
 
 pub mod fem;
+pub mod fem_gradient;
 pub mod validate;
 
 use crate::error::{FedemError, Result, Violation};

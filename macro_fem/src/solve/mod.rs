@@ -507,6 +507,13 @@ impl<'a, M: Material> Solver<'a, M> {
                     .extend_from_slice(&[t[0][0], t[0][1], t[1][0], t[1][1]]);
                 let mm = r.m();
                 out.couple.extend_from_slice(&mm);
+                if r.n == 10 {
+                    // Second gradient: Q and G = sym₂₃ ∇ψ (stored components).
+                    let mut e = [0.0; crate::material::MAX_STRAIN];
+                    kin.strain(&mut e);
+                    out.double_stress.extend_from_slice(&r.stress[4..10]);
+                    out.strain_gradient.extend_from_slice(&e[4..10]);
+                }
                 self.material
                     .history_values(&self.committed[k * ngp + q], &mut out.history);
             }
@@ -528,6 +535,10 @@ pub struct GaussOutput {
     pub stress: Vec<f64>,
     /// M1, M2 per point.
     pub couple: Vec<f64>,
+    /// Second gradient: Q111, Q112, Q122, Q211, Q212, Q222 per point (empty otherwise).
+    pub double_stress: Vec<f64>,
+    /// Second gradient: G111, G112, G122, G211, G212, G222 per point (empty otherwise).
+    pub strain_gradient: Vec<f64>,
     pub history_names: Vec<&'static str>,
     /// History values, `history_names.len()` per point.
     pub history: Vec<f64>,
