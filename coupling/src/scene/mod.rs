@@ -12,6 +12,7 @@ pub mod dem;
 pub mod homogenization;
 pub mod dem_cohesion;
 pub mod fem;
+pub mod fem_gradient;
 pub mod validate;
 
 use crate::error::{FedemError, Result, Violation};
