@@ -7,7 +7,9 @@
 
 pub mod commands;
 pub mod error;
+pub mod fe2;
 pub mod output;
+pub mod rve;
 pub mod scene;
 
 pub use error::{FedemError, Result};

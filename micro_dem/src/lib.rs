@@ -13,3 +13,4 @@ pub mod geometry;
 pub mod homogenize;
 pub mod integrate;
 pub mod sim;
+pub mod statics;

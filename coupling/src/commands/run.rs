@@ -27,18 +27,17 @@ use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The embedded default scene (`fedem run` with no argument): FE² biaxial compression with
+/// beam-bonded Voronoi RVEs at every Gauss point (`scenes/default.toml`).
+pub const DEFAULT_SCENE: &str = include_str!("../../../scenes/default.toml");
+
 /// Runs a macro scene; with no scene, the embedded default scene.
 pub fn run(args: &SceneArgs) -> Result<()> {
-    let src = args.source(None)?;
+    let src = args.source(Some(DEFAULT_SCENE))?;
     let kind = src.kind()?;
     match kind.as_str() {
         "fem" => run_fem(&src, args),
-        // The FE² driver (issue 7) plugs in here.
-        "fe2" => Err(FedemError::input(
-            &src.name(),
-            Some("kind"),
-            "\"fe2\" (DEM RVEs at the Gauss points) is not available in this build yet",
-        )),
+        "fe2" => crate::fe2::run(&src, args),
         other => Err(FedemError::input(
             &src.name(),
             Some("kind"),

@@ -9,7 +9,9 @@
 //! the rule.
 
 pub mod dem;
+pub mod fe2;
 pub mod fem;
+pub mod rve;
 pub mod validate;
 
 use crate::error::{FedemError, Result, Violation};

@@ -121,6 +121,32 @@ impl<M: Material> Solver<'_, M> {
         })
     }
 
+    /// Re-solves the equilibrium at the converged load factor after the caller changed the
+    /// committed material history (a staggered history update, e.g. bonds broken in the RVEs
+    /// of an FE² run after a step converged), and commits the new state. Not counted as a load
+    /// step. A failure leaves the state as it was.
+    pub fn reequilibrate(&mut self) -> Result<StepReport, FemError> {
+        self.factor_valid = false;
+        let lam = self.lambda;
+        match self.attempt(lam) {
+            Ok((u, rep)) => {
+                self.commit(u, lam);
+                Ok(rep)
+            }
+            Err(f) => Err(FemError::Numerical {
+                what: format!("re-equilibration after a history update: {}", f.what),
+                location: match f.gp {
+                    Some(g) => format!(
+                        "element {} Gauss point {} at ({:.4e}, {:.4e})",
+                        g.element_id, g.point, g.x[0], g.x[1]
+                    ),
+                    None => "global system".into(),
+                },
+                when: format!("after load step {} at λ = {:.6e}", self.reports.len(), lam),
+            }),
+        }
+    }
+
     /// Advances from the converged load factor to `lam_end` in `n_steps` equal increments,
     /// cutting a failing increment back by halves (and growing it again after success).
     /// `on_step` sees every converged step.

@@ -1,0 +1,739 @@
+//! The FE² driver: a micropolar macro specimen whose Gauss points are DEM RVEs
+//! ([`crate::rve::RveMaterial`]), solved by macro_fem's Newton load stepping with cut-back or
+//! arc-length path following (`fedem run` with `kind = "fe2"`).
+//!
+//! Per load step the macro Newton iteration hands every Gauss point its kinematics
+//! (H = grad u, φ̄, κ); each RVE equilibrates from its committed state (breaking bonds one
+//! event at a time) and returns T, M and the condensed tangent; the Gauss points run in
+//! parallel in macro_fem's fixed partition (deterministic on any thread count). A converged
+//! step commits every RVE; a rejected one (no convergence, an RVE that cannot equilibrate, an
+//! avalanche of bond failures) leaves them untouched and the step is cut back.
+//!
+//! Outputs ([`run`]): `fe2.pvd` (u, φ at the nodes), `gauss.pvd` (T, M, ε̄, κ, the RVE damage
+//! indicator = broken-bond fraction, broken bonds, energy density, fluctuation, fallback at the
+//! Gauss points), `rve_<k>.pvd` (particle snapshots of chosen Gauss points' RVEs with their
+//! fluctuation vectors and bonds), `load_curve.png`, `damage.png` (the element-mean damage:
+//! the shear band), `summary.json`.
+
+use crate::commands::SceneArgs;
+use crate::error::{FedemError, Result};
+use crate::output::{self, Curve, OutDir, StoppedBy, Summary, finite_json};
+use crate::rve::material::{BreakingMode, Realizations, Weakening};
+use crate::rve::{RveMaterial, RveState};
+use crate::scene::fe2::Fe2Scene;
+use crate::scene::{self, Loaded, SceneSource};
+use macro_fem::bc::{BoundaryConditions, Component, Load};
+use macro_fem::element::ElementType;
+use macro_fem::material::Formulation;
+use macro_fem::solve::arclength::ArcLengthOptions;
+use macro_fem::solve::newton::PathEnd;
+use macro_fem::{FemError, Model, Solver, SolverOptions, StepReport};
+use meshes::vtk::{CellType, Field, Grid, Series};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// The macro problem: plane-strain compression of `[0, w] × [0, h]` between smooth platens
+/// (bottom u_y = 0, u_x = 0 at the bottom-left corner, top u_y = −λ δ), side tractions
+/// ±λ p on "left"/"right" (proportional to λ), microrotations free.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Biaxial {
+    pub width: f64,
+    pub height: f64,
+    pub element: ElementType,
+    pub nx: usize,
+    pub ny: usize,
+    /// δ (cm).
+    pub top_displacement: f64,
+    /// p (kN/cm²).
+    pub confinement: f64,
+}
+
+impl Biaxial {
+    /// The boundary conditions (type docs).
+    pub fn bc(&self) -> BoundaryConditions {
+        let mut bc = BoundaryConditions::default();
+        bc.fix("bottom", Component::Uy, 0.0)
+            .fix("bottom_left", Component::Ux, 0.0)
+            .fix("top", Component::Uy, -self.top_displacement);
+        if self.confinement != 0.0 {
+            bc.loads.push(Load::Traction {
+                group: "left".into(),
+                t: [self.confinement, 0.0],
+            });
+            bc.loads.push(Load::Traction {
+                group: "right".into(),
+                t: [-self.confinement, 0.0],
+            });
+        }
+        bc
+    }
+
+    /// The structured mesh and the model.
+    pub fn model(&self) -> std::result::Result<Model, FemError> {
+        let mesh = meshes::structured::rectangle(
+            self.element.cell_kind(),
+            [0.0, 0.0],
+            [self.width, self.height],
+            [self.nx, self.ny],
+            [1.0, 1.0],
+        )
+        .map_err(|e| FemError::Input(e.0))?;
+        Model::new(mesh, self.element, Formulation::Micropolar, &self.bc())
+    }
+
+    /// The axial force −R_y on "top" (compression positive).
+    pub fn force<M: macro_fem::material::Material>(&self, s: &Solver<'_, M>) -> f64 {
+        -s.reaction("top").map_or(0.0, |r| r[1])
+    }
+}
+
+/// How the load path is followed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LoadPath {
+    /// Newton load stepping to λ = 1 in `steps` increments (with cut-back); RVEs break bonds as
+    /// their mode says, no re-equilibration rounds.
+    Newton { steps: usize },
+    /// Displacement control, `Δλ = 1/steps`, with staggered breaking: after each converged
+    /// step, break passes and macro re-equilibrations at the same λ until no bond is critical
+    /// (at most `max_rounds`); until the force falls below `stop_fraction` of its peak or
+    /// λ ≥ `max_lambda`.
+    Staggered {
+        steps: usize,
+        max_lambda: f64,
+        stop_fraction: f64,
+        max_rounds: usize,
+    },
+    /// Arc-length (breaking inside the RVE evaluations) until the force falls below
+    /// `stop_fraction` of its peak or λ > `max_lambda`.
+    ArcLength {
+        opts: ArcLengthOptions,
+        stop_fraction: f64,
+        max_lambda: f64,
+    },
+}
+
+/// The breaking of one load step (staggered path).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepBreaks {
+    /// Break passes that broke something (each followed by a macro re-equilibration).
+    pub rounds: usize,
+    pub bonds: usize,
+    /// Gauss points whose RVE needed the dynamic-relaxation fallback in a break pass.
+    pub fallbacks: usize,
+    /// Newton iterations of the re-equilibrations.
+    pub iterations: usize,
+}
+
+/// Follows `path`; `on_step` sees every converged step (after its break rounds).
+pub fn drive<'a>(
+    problem: &Biaxial,
+    model: &'a Model,
+    material: &'a RveMaterial,
+    options: SolverOptions,
+    path: LoadPath,
+    mut on_step: impl FnMut(&Solver<'_, RveMaterial>, &StepReport, &StepBreaks),
+) -> std::result::Result<(Solver<'a, RveMaterial>, PathEnd), FemError> {
+    let mut s = Solver::new(model, material, options)?;
+    let none = StepBreaks::default();
+    let end = match path {
+        LoadPath::Newton { steps } => s.solve_to(1.0, steps, |s, r| on_step(s, r, &none))?,
+        LoadPath::ArcLength {
+            opts,
+            stop_fraction,
+            max_lambda,
+        } => {
+            let mut peak: f64 = 0.0;
+            s.arclength(
+                opts,
+                |s| {
+                    let f = problem.force(s);
+                    peak = peak.max(f);
+                    (peak > 0.0 && f < stop_fraction * peak) || s.lambda > max_lambda
+                },
+                |s, r| on_step(s, r, &none),
+            )?
+        }
+        LoadPath::Staggered {
+            steps,
+            max_lambda,
+            stop_fraction,
+            max_rounds,
+        } => {
+            let dl = 1.0 / steps as f64;
+            let mut peak: f64 = 0.0;
+            loop {
+                if s.reports.len() >= options.max_steps {
+                    break PathEnd::MaxSteps;
+                }
+                let target = (s.lambda + dl).min(max_lambda);
+                s.solve_to(target, 1, |_, _| {})?;
+                let mut br = StepBreaks::default();
+                loop {
+                    let pass = material.break_pass(&mut s.committed).map_err(|e| {
+                        FemError::Numerical {
+                            what: e.0,
+                            location: "break pass".into(),
+                            when: format!("after load step {} at λ = {:.6e}", s.reports.len(), s.lambda),
+                        }
+                    })?;
+                    if pass.bonds == 0 {
+                        break;
+                    }
+                    br.rounds += 1;
+                    br.bonds += pass.bonds;
+                    br.fallbacks += pass.fallbacks;
+                    if br.rounds > max_rounds {
+                        return Err(FemError::Numerical {
+                            what: format!(
+                                "bond failures did not settle in {max_rounds} break passes ({} bonds broken)",
+                                br.bonds
+                            ),
+                            location: "RVEs of the whole specimen".into(),
+                            when: format!("load step {} at λ = {:.6e}", s.reports.len(), s.lambda),
+                        });
+                    }
+                    let rep = s.reequilibrate()?;
+                    br.iterations += rep.iterations;
+                }
+                let rep = s.reports.last().cloned().expect("a step was taken");
+                on_step(&s, &rep, &br);
+                let f = problem.force(&s);
+                peak = peak.max(f);
+                if (peak > 0.0 && f < stop_fraction * peak) || s.lambda >= max_lambda - 1e-12 {
+                    break PathEnd::Completed;
+                }
+            }
+        }
+    };
+    Ok((s, end))
+}
+
+/// Total broken bonds over the committed RVEs.
+pub fn broken_bonds(states: &[RveState]) -> usize {
+    states.iter().map(|s| s.out.broken).sum()
+}
+
+fn fem_err(name: &str, e: FemError) -> FedemError {
+    match e {
+        FemError::Input(m) => FedemError::input(name, None, m),
+        FemError::Numerical {
+            what,
+            location,
+            when,
+        } => FedemError::numerical(what, location, when),
+    }
+}
+
+fn vtk_io(e: meshes::vtk::VtkError) -> FedemError {
+    FedemError::Io {
+        path: e.path.clone(),
+        source: std::io::Error::other(e.message),
+    }
+}
+
+/// The Gauss-point cloud of the committed RVE states.
+pub fn gauss_grid(model: &Model, states: &[RveState]) -> Grid {
+    let ngp = model.rule.len();
+    let x: Vec<[f64; 2]> = states.iter().map(|s| s.out.x).collect();
+    let ids: Vec<usize> = (0..states.len())
+        .map(|i| model.elements[i / ngp].id)
+        .collect();
+    let local: Vec<usize> = (0..states.len()).map(|i| i % ngp).collect();
+    let mut g = Grid::gauss_cloud(x, &ids, &local);
+    let o = |f: &dyn Fn(&RveState) -> f64| states.iter().map(f).collect::<Vec<f64>>();
+    g.add_point_field(Field::tensor(
+        "T",
+        4,
+        states
+            .iter()
+            .flat_map(|s| {
+                let t = s.out.stress;
+                [t[0], t[2], t[3], t[1]]
+            })
+            .collect(),
+    ));
+    let m: Vec<[f64; 2]> = states
+        .iter()
+        .map(|s| [s.out.stress[4], s.out.stress[5]])
+        .collect();
+    g.add_point_field(Field::vector2("M", &m));
+    g.add_point_field(Field::tensor(
+        "eps",
+        4,
+        states
+            .iter()
+            .flat_map(|s| {
+                let e = s.out.strain;
+                [e[0], e[2], e[3], e[1]]
+            })
+            .collect(),
+    ));
+    let k: Vec<[f64; 2]> = states
+        .iter()
+        .map(|s| [s.out.strain[4], s.out.strain[5]])
+        .collect();
+    g.add_point_field(Field::vector2("kappa", &k));
+    g.add_point_field(Field::scalar("damage", o(&|s| s.out.damage)));
+    g.add_point_field(Field::scalar("broken_bonds", o(&|s| s.out.broken as f64)));
+    g.add_point_field(Field::scalar(
+        "energy_density",
+        o(&|s| s.out.energy_density),
+    ));
+    g.add_point_field(Field::scalar("fluctuation", o(&|s| s.out.fluctuation_norm)));
+    g.add_point_field(Field::scalar(
+        "fallback",
+        o(&|s| f64::from(u8::from(s.out.fallback))),
+    ));
+    g
+}
+
+/// The particles of one RVE in its committed state (RVE frame, centred on its centroid):
+/// polygon cells with the fluctuation vector, rotation, boundary flag; then one line per
+/// bond (cell field `broken`). Particle cells have `kind` 0, bonds `kind` 1.
+pub fn rve_grid(material: &RveMaterial, index: usize, state: &RveState) -> Grid {
+    let real = material.realization(index);
+    let m = real.order.m();
+    let q = &state.config.q;
+    let mut aff = vec![0.0; q.len()];
+    real.affine(&state.config.g[..m], &mut aff);
+    let mut g = Grid::default();
+    let mut fl = Vec::new();
+    let mut rot = Vec::new();
+    let mut bnd = Vec::new();
+    let mut broken = Vec::new();
+    let mut kind = Vec::new();
+    let mut buf = [micro_dem::geometry::Vec2::zeros(); micro_dem::geometry::MAX_VERTICES];
+    let is_boundary: Vec<bool> = (0..real.len())
+        .map(|p| real.boundary.contains(&p))
+        .collect();
+    for p in 0..real.len() {
+        let u = micro_dem::geometry::Vec2::new(q[3 * p], q[3 * p + 1]);
+        let nv = real.model.placed_into(p, u, q[3 * p + 2], &mut buf);
+        let base = g.points.len();
+        g.points.extend(
+            buf[..nv]
+                .iter()
+                .map(|v| [v.x - real.centroid.x, v.y - real.centroid.y]),
+        );
+        g.cells
+            .push((CellType::Polygon, (base..base + nv).collect()));
+        fl.push([q[3 * p] - aff[3 * p], q[3 * p + 1] - aff[3 * p + 1]]);
+        rot.push(q[3 * p + 2]);
+        bnd.push(f64::from(u8::from(is_boundary[p])));
+        broken.push(0.0);
+        kind.push(0.0);
+    }
+    for (k, b) in real.model.bonds().iter().enumerate() {
+        let base = g.points.len();
+        for p in [b.i, b.j] {
+            g.points.push([
+                real.x[p].x + q[3 * p],
+                real.x[p].y + q[3 * p + 1],
+            ]);
+        }
+        g.cells.push((CellType::Line, vec![base, base + 1]));
+        fl.push([0.0; 2]);
+        rot.push(0.0);
+        bnd.push(0.0);
+        broken.push(f64::from(u8::from(state.config.broken[k])));
+        kind.push(1.0);
+    }
+    g.cell_data = vec![
+        Field::vector2("fluctuation", &fl),
+        Field::scalar("rotation", rot),
+        Field::scalar("boundary", bnd),
+        Field::scalar("broken", broken),
+        Field::scalar("kind", kind),
+    ];
+    g
+}
+
+/// Runs a `kind = "fe2"` scene (module docs).
+pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
+    let start = Instant::now();
+    let loaded: Loaded<Fe2Scene> = scene::load(src, "fe2")?;
+    let sc = &loaded.scene;
+    let name = loaded.name.clone();
+    let threads = sc.run.effective_threads();
+    let out = OutDir::create(&args.out_dir(&loaded.stem))?;
+    std::fs::write(out.file("scene.toml"), &loaded.effective_toml)
+        .map_err(|e| FedemError::io(out.file("scene.toml"), e))?;
+    let problem = Biaxial {
+        width: sc.geometry.width,
+        height: sc.geometry.height,
+        element: ElementType::parse(&sc.mesh.element).expect("validated"),
+        nx: sc.mesh.nx,
+        ny: sc.mesh.ny,
+        top_displacement: sc.loading.top_displacement,
+        confinement: sc.loading.confinement,
+    };
+    let model = problem.model().map_err(|e| fem_err(&name, e))?;
+    let spec = sc.rve.spec();
+    let how = if sc.rve.realization.as_deref() == Some("per_point") {
+        Realizations::PerPoint(model.n_gauss())
+    } else {
+        Realizations::Shared
+    };
+    let weakening = sc.imperfection.as_ref().map(|i| Weakening {
+        center: i.center,
+        radius: i.radius,
+        factor: i.factor,
+    });
+    let mut material = output::with_threads(threads, || {
+        RveMaterial::new(spec, sc.seed, how, weakening)
+    })
+    .map_err(|e| FedemError::input(&name, Some(&format!("rve.{}", e.key)), e.rule))?;
+    material.breaking = if sc.solver.method == "newton" {
+        BreakingMode::Staggered
+    } else {
+        BreakingMode::InSolve
+    };
+    let material = material;
+    let options = SolverOptions {
+        max_iterations: sc.solver.max_iterations,
+        tol_residual: sc.solver.tol_residual,
+        tol_increment: sc.solver.tol_increment,
+        max_cutbacks: sc.solver.max_cutbacks,
+        max_steps: sc.run.max_steps.min(usize::MAX as u64) as usize,
+    };
+    let path = if sc.solver.method == "newton" {
+        LoadPath::Staggered {
+            steps: sc.solver.steps,
+            max_lambda: sc.solver.max_load_factor,
+            stop_fraction: sc.solver.stop_fraction,
+            max_rounds: sc.solver.max_break_rounds,
+        }
+    } else {
+        LoadPath::ArcLength {
+            opts: ArcLengthOptions {
+                initial_load_factor: sc.solver.initial_load_factor,
+                ..Default::default()
+            },
+            stop_fraction: sc.solver.stop_fraction,
+            max_lambda: sc.solver.max_load_factor,
+        }
+    };
+    let dir = out.path().to_path_buf();
+    let mut mesh_series = Series::default();
+    let mut gauss_series = Series::default();
+    let mut snap_series: Vec<Series> = vec![Series::default(); sc.output.snapshots.len()];
+    let mut snap_points: Vec<usize> = Vec::new();
+    let mut curve = Curve {
+        x_label: "top displacement (cm)".into(),
+        y_label: "axial force on top (kN)".into(),
+        x: vec![0.0],
+        y: vec![0.0],
+    };
+    let mut per_step: Vec<Value> = Vec::new();
+    let mut io_err: Option<FedemError> = None;
+    let pb = output::progress(options.max_steps as u64, "fe2");
+    let mut last_evals = 0u64;
+    let delta = problem.top_displacement;
+    let write_step = |s: &Solver<'_, RveMaterial>,
+                          mesh_series: &mut Series,
+                          gauss_series: &mut Series,
+                          snap_series: &mut [Series],
+                          snap_points: &mut Vec<usize>,
+                          snapshot: bool|
+     -> Result<()> {
+        let time = s.lambda * delta;
+        let mut g = Grid::from_mesh(&s.model.mesh);
+        g.add_point_field(Field::vector2("u", &s.model.nodal_u(&s.u)));
+        g.add_point_field(Field::scalar("phi", s.model.nodal_phi(&s.u)));
+        mesh_series.push(&dir, "fe2", time, &g).map_err(vtk_io)?;
+        gauss_series
+            .push(&dir, "gauss", time, &gauss_grid(s.model, &s.committed))
+            .map_err(vtk_io)?;
+        if snap_points.is_empty() && !sc.output.snapshots.is_empty() {
+            for p in &sc.output.snapshots {
+                let k = (0..s.committed.len())
+                    .min_by(|&a, &b| {
+                        let da = dist(s.committed[a].out.x, *p);
+                        let db = dist(s.committed[b].out.x, *p);
+                        da.total_cmp(&db).then(a.cmp(&b))
+                    })
+                    .unwrap_or(0);
+                snap_points.push(k);
+            }
+        }
+        if snapshot {
+            for (j, &k) in snap_points.iter().enumerate() {
+                snap_series[j]
+                    .push(
+                        &dir,
+                        &format!("rve_{j}"),
+                        time,
+                        &rve_grid(s.material, k, &s.committed[k]),
+                    )
+                    .map_err(vtk_io)?;
+            }
+        }
+        Ok(())
+    };
+    let result = output::with_threads(threads, || {
+        drive(&problem, &model, &material, options, path, |s, rep, br| {
+            let evals = material.counters.evaluations.load(Ordering::Relaxed);
+            let broken = broken_bonds(&s.committed);
+            let fallbacks = s.committed.iter().filter(|x| x.out.fallback).count();
+            pb.inc(1);
+            pb.set_message(format!(
+                "step {} λ = {:.4}, {} it, residual {:.1e}, {} RVE solves, {} bonds broken ({} in {} rounds)",
+                rep.step,
+                rep.load_factor,
+                rep.iterations,
+                rep.residuals.last().copied().unwrap_or(0.0),
+                evals - last_evals,
+                broken,
+                br.bonds,
+                br.rounds
+            ));
+            let f = problem.force(s);
+            curve.x.push(s.lambda * delta);
+            curve.y.push(f);
+            per_step.push(json!({
+                "step": rep.step,
+                "load_factor": rep.load_factor,
+                "top_displacement": s.lambda * delta,
+                "force": f,
+                "iterations": rep.iterations,
+                "residuals": rep.residuals,
+                "cutbacks": rep.cutbacks,
+                "rve_evaluations": evals - last_evals,
+                "broken_bonds": broken,
+                "dr_fallback_points": fallbacks,
+                "break_rounds": br.rounds,
+                "bonds_broken_in_step": br.bonds,
+                "reequilibration_iterations": br.iterations,
+            }));
+            last_evals = evals;
+            let n = s.reports.len() + 1;
+            if sc.output.vtk && n.is_multiple_of(sc.output.vtk_every) && io_err.is_none() {
+                let snap = n.is_multiple_of(sc.output.snapshot_every);
+                if let Err(e) = write_step(
+                    s,
+                    &mut mesh_series,
+                    &mut gauss_series,
+                    &mut snap_series,
+                    &mut snap_points,
+                    snap,
+                ) {
+                    io_err = Some(e);
+                }
+            }
+        })
+    });
+    pb.finish_and_clear();
+    let mut summary = Summary::new("run", &loaded, sc.seed, threads, start);
+    summary.command = if args.command_line.is_empty() {
+        "run".into()
+    } else {
+        args.command_line.clone()
+    };
+    let real = material.realization(0);
+    let nreal = material.n_realizations() as u64;
+    summary.counts.elements = Some(model.elements.len() as u64);
+    summary.counts.dofs = Some(model.dofs.n_dofs as u64);
+    summary.counts.gauss_points = Some(model.n_gauss() as u64);
+    summary.counts.particles = Some(real.len() as u64 * nreal);
+    summary.counts.bonds = Some(real.model.bonds().len() as u64 * model.n_gauss() as u64);
+    let c = &material.counters;
+    let counters = json!({
+        "rve_evaluations": c.evaluations.load(Ordering::Relaxed),
+        "linear_evaluations": c.linear.load(Ordering::Relaxed),
+        "dr_fallbacks": c.fallbacks.load(Ordering::Relaxed),
+        "bond_failures_evaluated": c.bond_failures.load(Ordering::Relaxed),
+        "rve_failures": c.failures.load(Ordering::Relaxed),
+    });
+    summary.extra.insert("rve_statistics".into(), counters);
+    summary.extra.insert(
+        "rve".into(),
+        json!({
+            "size": spec.size,
+            "particles": real.len(),
+            "bonds": real.model.bonds().len(),
+            "boundary_particles": real.boundary.len(),
+            "volume_cm2": real.volume,
+            "realizations": nreal,
+            "seed": sc.seed,
+            "kinematics": sc.rve.kinematics,
+            "solver": sc.rve.solver,
+        }),
+    );
+    let fallbacks = c.fallbacks.load(Ordering::Relaxed);
+    if fallbacks > 0 {
+        summary.extra.insert(
+            "notes".into(),
+            json!([format!(
+                "Newton stalled in {fallbacks} RVE solves; dynamic relaxation took over (see steps[].dr_fallback_points)"
+            )]),
+        );
+    }
+    summary.extra.insert("element".into(), json!(sc.mesh.element));
+    summary.extra.insert("steps".into(), Value::Array(per_step));
+    match result {
+        Ok((s, end)) => {
+            if let Some(e) = io_err {
+                return Err(e);
+            }
+            if sc.output.vtk {
+                write_step(
+                    &s,
+                    &mut mesh_series,
+                    &mut gauss_series,
+                    &mut snap_series,
+                    &mut snap_points,
+                    true,
+                )?;
+                mesh_series
+                    .write_pvd(&dir.join("fe2.pvd"))
+                    .map_err(vtk_io)?;
+                gauss_series
+                    .write_pvd(&dir.join("gauss.pvd"))
+                    .map_err(vtk_io)?;
+                for (j, ser) in snap_series.iter().enumerate() {
+                    ser.write_pvd(&dir.join(format!("rve_{j}.pvd")))
+                        .map_err(vtk_io)?;
+                }
+            }
+            let broken = broken_bonds(&s.committed);
+            summary.counts.steps = Some(s.reports.len() as u64);
+            summary.counts.broken_bonds = Some(broken as u64);
+            let (ipk, peak) = curve
+                .y
+                .iter()
+                .copied()
+                .enumerate()
+                .fold((0, f64::NEG_INFINITY), |a, (i, y)| if y > a.1 { (i, y) } else { a });
+            let dmg: Vec<f64> = s.committed.iter().map(|x| x.out.damage).collect();
+            let xs: Vec<[f64; 2]> = s.committed.iter().map(|x| x.out.x).collect();
+            let area = gauss_areas(&model);
+            let band = macro_fem::problems::band_width(&xs, &dmg, &area);
+            let max_damage = dmg.iter().copied().fold(0.0, f64::max);
+            let damaged = dmg.iter().filter(|d| **d > 0.0).count();
+            let last = *curve.y.last().unwrap_or(&0.0);
+            for (key, v) in [
+                ("peak_force", peak),
+                ("peak_top_displacement", curve.x[ipk]),
+                ("final_force", last),
+                ("final_over_peak", if peak > 0.0 { last / peak } else { 0.0 }),
+                ("max_damage", max_damage),
+                ("band_width", band),
+                ("damaged_gauss_points", damaged as f64),
+                ("broken_bonds", broken as f64),
+                ("dr_fallbacks", fallbacks as f64),
+            ] {
+                summary.results.insert(key.into(), finite_json(v, key)?);
+            }
+            summary.curve = curve.clone();
+            summary.stopped_by = match end {
+                PathEnd::Completed => StoppedBy::Completed,
+                PathEnd::MaxSteps => StoppedBy::MaxSteps,
+            };
+            plot_curve(&curve, &out.file("load_curve.png"), peak)?;
+            damage_map(&model, &s.committed, &out.file("damage.png"))?;
+            summary.wall_s = start.elapsed().as_secs_f64();
+            summary.write(&out)?;
+            eprintln!(
+                "fedem run: {} (FE², {} elements, {} Gauss points with RVE_{} of {} particles, {} steps, peak {:.4} kN, {} bonds broken) → {}",
+                name,
+                model.elements.len(),
+                model.n_gauss(),
+                spec.size,
+                real.len(),
+                s.reports.len(),
+                peak,
+                broken,
+                out.path().display()
+            );
+            Ok(())
+        }
+        Err(e) => {
+            let e = fem_err(&name, e);
+            if let FedemError::Numerical { .. } = &e {
+                summary.curve = curve.clone();
+                summary.stopped_by = StoppedBy::Failure(e.to_string());
+                summary.wall_s = start.elapsed().as_secs_f64();
+                mesh_series.write_pvd(&dir.join("fe2.pvd")).ok();
+                gauss_series.write_pvd(&dir.join("gauss.pvd")).ok();
+                summary.write(&out)?;
+            }
+            Err(e)
+        }
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Quadrature weight × det J of every Gauss point.
+pub fn gauss_areas(model: &Model) -> Vec<f64> {
+    let ngp = model.rule.len();
+    let mut area = Vec::with_capacity(model.n_gauss());
+    for e in &model.elements {
+        let xs: Vec<[f64; 2]> = e.nodes.iter().map(|&n| model.nodes[n]).collect();
+        let sc = macro_fem::element::size_scale(&xs);
+        for q in 0..ngp {
+            let a = macro_fem::element::eval_point(&model.etype, &xs, model.rule.points[q], e.id, sc)
+                .map(|pd| model.rule.weights[q] * pd.det_j)
+                .unwrap_or(0.0);
+            area.push(a);
+        }
+    }
+    area
+}
+
+fn plot_curve(c: &Curve, path: &PathBuf, peak: f64) -> Result<()> {
+    let plot = meshes::plot::LinePlot {
+        title: format!("FE² load curve (peak {peak:.4} kN)"),
+        x_label: c.x_label.clone(),
+        y_label: c.y_label.clone(),
+        series: vec![meshes::plot::Series {
+            name: "FE² (DEM RVEs)".into(),
+            x: c.x.clone(),
+            y: c.y.clone(),
+            points: true,
+        }],
+        log_x: false,
+        log_y: false,
+    };
+    plot.write(path, (900, 600)).map_err(|e| FedemError::Io {
+        path: e.path.clone(),
+        source: std::io::Error::other(e.message),
+    })
+}
+
+/// The element-mean RVE damage (broken-bond fraction) over the reference mesh.
+fn damage_map(model: &Model, states: &[RveState], path: &Path) -> Result<()> {
+    let ngp = model.rule.len();
+    let ncorner = match model.etype.cell_kind() {
+        meshes::CellKind::Tri3 | meshes::CellKind::Tri6 => 3,
+        _ => 4,
+    };
+    let dmax = states.iter().map(|s| s.out.damage).fold(0.0, f64::max);
+    let polygons = model
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let d: f64 = (0..ngp).map(|q| states[k * ngp + q].out.damage).sum::<f64>() / ngp as f64;
+            (
+                e.nodes[..ncorner].iter().map(|&n| model.nodes[n]).collect(),
+                Some(d),
+            )
+        })
+        .collect();
+    let map = meshes::plot::MapPlot {
+        title: format!("RVE damage (broken-bond fraction, element mean; max {dmax:.3})"),
+        polygons,
+        range: Some((0.0, dmax.max(1e-12))),
+        value_label: "broken-bond fraction".into(),
+        ..Default::default()
+    };
+    map.write(path, 500).map_err(|e| FedemError::Io {
+        path: e.path.clone(),
+        source: std::io::Error::other(e.message),
+    })
+}

@@ -1,0 +1,396 @@
+//! The RVE as a `macro_fem::Material` of the micropolar continuum.
+//!
+//! Each Gauss point owns one [`RveState`]: the DOFs of its RVE's particles, the broken bonds
+//! and the kinematics it was last solved for (plus the output scalars of that solve). It is a
+//! plain value: the macro solver's committed/trial vectors commit it on convergence and
+//! restore it bitwise on rejection; [`Material::evaluate`] reads only the committed state and
+//! overwrites the trial one (reusing its allocations). An evaluation is a deterministic
+//! function of (committed state, kinematics), so a rejected and retried step ends in the same
+//! state as one never tried, and the result does not depend on the thread that ran it.
+//!
+//! Realizations: one shared by all Gauss points (its linear response computed once and reused
+//! by every intact point), or one per Gauss point drawn with the seed [`point_seed`]`(seed,
+//! index)`. An optional [`Weakening`] scales the breaking thresholds of the points near a
+//! position — the imperfection that selects one band.
+//!
+//! The counters (evaluations, linear ones, fallbacks, bond failures) are statistics for the
+//! run's report only; they are atomics and never feed back into a result.
+
+use super::tangent::{micropolar_g, reduce_micropolar};
+use super::{Configuration, Order, Realization, RveResponse, RveSpec, SpecError, evaluate};
+use macro_fem::material::{
+    Formulation, GaussPointId, Kinematics, Material, MaterialError, Response,
+};
+use micro_dem::statics::Breaking;
+use rayon::prelude::*;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Seed of the realization of Gauss point `index` (SplitMix64 of the scene seed and index).
+pub fn point_seed(seed: u64, index: usize) -> u64 {
+    let mut z = seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A spot of weaker RVEs: inside `radius` of `center` the breaking thresholds are multiplied
+/// by `factor` (< 1 weakens).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weakening {
+    pub center: [f64; 2],
+    pub radius: f64,
+    pub factor: f64,
+}
+
+impl Weakening {
+    fn factor_at(&self, x: [f64; 2]) -> f64 {
+        let r2 = (x[0] - self.center[0]).powi(2) + (x[1] - self.center[1]).powi(2);
+        if r2 <= self.radius * self.radius {
+            self.factor
+        } else {
+            1.0
+        }
+    }
+}
+
+/// The output scalars of the last solve of a Gauss point.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PointOutput {
+    /// (T11, T22, T12, T21, M1, M2).
+    pub stress: [f64; 6],
+    /// (ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2).
+    pub strain: [f64; 6],
+    pub energy_density: f64,
+    pub fluctuation_norm: f64,
+    pub broken: usize,
+    pub contacts: usize,
+    /// Broken-bond fraction.
+    pub damage: f64,
+    /// Dynamic relaxation took over in the solve that produced this state.
+    pub fallback: bool,
+    /// Position of the Gauss point.
+    pub x: [f64; 2],
+}
+
+/// The history of one Gauss point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RveState {
+    pub config: Configuration,
+    pub out: PointOutput,
+}
+
+/// Run statistics.
+#[derive(Debug, Default)]
+pub struct Counters {
+    pub evaluations: AtomicU64,
+    pub linear: AtomicU64,
+    pub fallbacks: AtomicU64,
+    pub bond_failures: AtomicU64,
+    pub failures: AtomicU64,
+}
+
+/// When bonds break.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BreakingMode {
+    /// Inside every evaluation (one event at a time at the trial kinematics): the response is
+    /// the damaged one, but discontinuous in the kinematics, which a macro Newton iteration can
+    /// cycle on.
+    InSolve,
+    /// Staggered: evaluations never break bonds; after a macro step converged the driver calls
+    /// [`RveMaterial::break_pass`] on the committed states (each RVE breaks its critical bonds
+    /// one event at a time at its converged kinematics) and re-equilibrates the macro problem at
+    /// the same load, until no bond is critical — the quasi-static event-by-event scheme (the
+    /// seed updates the beams after each time step, sect. 4.4) lifted to the macro scale.
+    Staggered,
+}
+
+/// What one break pass did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BreakPass {
+    /// Bonds broken over all points.
+    pub bonds: usize,
+    /// Points that broke at least one bond.
+    pub points: usize,
+    /// Points whose re-equilibration needed the dynamic-relaxation fallback.
+    pub fallbacks: usize,
+}
+
+/// How the realizations are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Realizations {
+    /// One RVE for every Gauss point.
+    Shared,
+    /// One per Gauss point (this many), seeded by its index.
+    PerPoint(usize),
+}
+
+/// The RVE material (module docs).
+#[derive(Debug)]
+pub struct RveMaterial {
+    pub spec: RveSpec,
+    realizations: Vec<Arc<Realization>>,
+    pub weakening: Option<Weakening>,
+    pub breaking: BreakingMode,
+    pub counters: Counters,
+}
+
+impl RveMaterial {
+    /// Builds the realizations (in parallel, each from its own seed).
+    pub fn new(
+        spec: RveSpec,
+        seed: u64,
+        how: Realizations,
+        weakening: Option<Weakening>,
+    ) -> Result<Self, SpecError> {
+        if spec.order != Order::Micropolar {
+            return Err(SpecError {
+                key: "order",
+                rule: format!(
+                    "a micropolar macro formulation needs order = \"micropolar\" RVEs (got \"{}\"); the second-gradient macro formulation is not available in this build",
+                    spec.order.name()
+                ),
+            });
+        }
+        let realizations = match how {
+            Realizations::Shared => vec![Arc::new(Realization::build(&spec, seed)?)],
+            Realizations::PerPoint(n) => (0..n)
+                .into_par_iter()
+                .map(|k| Realization::build(&spec, point_seed(seed, k)).map(Arc::new))
+                .collect::<Result<Vec<_>, _>>()?,
+        };
+        Ok(RveMaterial {
+            spec,
+            realizations,
+            weakening,
+            breaking: BreakingMode::Staggered,
+            counters: Counters::default(),
+        })
+    }
+
+    /// The realization of Gauss point `index`.
+    pub fn realization(&self, index: usize) -> &Realization {
+        let r = if self.realizations.len() == 1 {
+            &self.realizations[0]
+        } else {
+            &self.realizations[index]
+        };
+        r.as_ref()
+    }
+
+    pub fn n_realizations(&self) -> usize {
+        self.realizations.len()
+    }
+
+    /// The breaking rule at position `x` (`None`: unbreakable bonds).
+    pub fn rule_at(&self, x: [f64; 2]) -> Option<Breaking> {
+        let base = match self.spec.cohesion {
+            super::Cohesion::Beam { breaking, .. } => breaking?,
+            super::Cohesion::None => return None,
+        };
+        let f = self.weakening.map_or(1.0, |w| w.factor_at(x));
+        Some(base.scaled(f))
+    }
+
+    /// Evaluates Gauss point `gp` and returns the full RVE response (for probes and output).
+    pub fn respond(
+        &self,
+        gp: &GaussPointId,
+        g: &[f64; 10],
+        committed: &RveState,
+        trial: &mut RveState,
+    ) -> Result<RveResponse, MaterialError> {
+        let real = self.realization(gp.index);
+        let rule = match self.breaking {
+            BreakingMode::InSolve => self.rule_at(gp.x),
+            BreakingMode::Staggered => None,
+        };
+        self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
+        let resp = evaluate(
+            real,
+            &self.spec,
+            rule.as_ref(),
+            g,
+            &committed.config,
+            &mut trial.config,
+        )
+        .map_err(|e| {
+            self.counters.failures.fetch_add(1, Ordering::Relaxed);
+            if std::env::var("FEDEM_DEBUG_DUMP").is_ok() {
+                let txt = format!("{:?}\n{:?}\n{:?}\n{:?}\n", g, committed.config.q, committed.config.broken, committed.config.g);
+                std::fs::write(format!("/tmp/rve_fail_{}.txt", gp.index), txt).ok();
+            }
+            MaterialError(format!("RVE (seed {}): {e}", real.seed))
+        })?;
+        if resp.linear {
+            self.counters.linear.fetch_add(1, Ordering::Relaxed);
+        }
+        if resp.fallback {
+            self.counters.fallbacks.fetch_add(1, Ordering::Relaxed);
+        }
+        self.counters
+            .bond_failures
+            .fetch_add(resp.events.len() as u64, Ordering::Relaxed);
+        let (stress, _) = reduce_micropolar(&resp.sigma, &resp.tangent);
+        let nb = real.model.bonds().len().max(1);
+        trial.out = PointOutput {
+            stress: [
+                resp.t[0][0],
+                resp.t[1][1],
+                resp.t[0][1],
+                resp.t[1][0],
+                resp.m[0],
+                resp.m[1],
+            ],
+            strain: [
+                g[0],
+                g[3],
+                g[1] + g[4],
+                g[2] - g[4],
+                g[5],
+                g[6],
+            ],
+            energy_density: resp.energy_density,
+            fluctuation_norm: resp.fluctuation_norm,
+            broken: resp.broken_total,
+            contacts: resp.contacts,
+            damage: resp.broken_total as f64 / nb as f64,
+            fallback: resp.fallback,
+            x: gp.x,
+        };
+        debug_assert!(stress.iter().all(|s| s.is_finite()));
+        Ok(resp)
+    }
+}
+
+impl RveMaterial {
+    /// Breaks the critical bonds of every committed state at its converged kinematics, one event
+    /// at a time with re-equilibration of the RVE ([`BreakingMode::Staggered`]); the points in
+    /// parallel (each independent, so the result does not depend on the thread count). The
+    /// states' output stresses are stale afterwards until the macro problem is re-equilibrated.
+    pub fn break_pass(&self, states: &mut [RveState]) -> Result<BreakPass, MaterialError> {
+        let results: Vec<Result<(usize, bool), MaterialError>> = states
+            .par_iter_mut()
+            .enumerate()
+            .map(|(k, st)| self.break_point(k, st))
+            .collect();
+        let mut pass = BreakPass::default();
+        for r in results {
+            let (n, fb) = r?;
+            pass.bonds += n;
+            pass.points += usize::from(n > 0);
+            pass.fallbacks += usize::from(fb);
+        }
+        Ok(pass)
+    }
+
+    fn break_point(&self, index: usize, st: &mut RveState) -> Result<(usize, bool), MaterialError> {
+        let Some(rule) = self.rule_at(st.out.x) else {
+            return Ok((0, false));
+        };
+        let real = self.realization(index);
+        let cfg = &mut st.config;
+        let critical = (0..real.model.bonds().len())
+            .any(|b| !cfg.broken[b] && real.model.breaking(b, &cfg.q, &rule).broken);
+        if !critical {
+            return Ok((0, false));
+        }
+        let mut events = Vec::new();
+        let g = cfg.g;
+        let (_, fallback) = super::equilibrate_breaking(
+            real,
+            &self.spec,
+            Some(&rule),
+            &g,
+            &mut cfg.q,
+            &mut cfg.broken,
+            &mut events,
+        )
+        .map_err(|e| {
+            self.counters.failures.fetch_add(1, Ordering::Relaxed);
+            MaterialError(format!(
+                "RVE (seed {}) at ({:.4e}, {:.4e}) breaking bonds: {e}",
+                real.seed, st.out.x[0], st.out.x[1]
+            ))
+        })?;
+        self.counters
+            .bond_failures
+            .fetch_add(events.len() as u64, Ordering::Relaxed);
+        if fallback {
+            self.counters.fallbacks.fetch_add(1, Ordering::Relaxed);
+        }
+        st.out.broken = cfg.n_broken();
+        st.out.damage = st.out.broken as f64 / real.model.bonds().len().max(1) as f64;
+        st.out.fallback |= fallback;
+        Ok((events.len(), fallback))
+    }
+}
+
+impl Material for RveMaterial {
+    type State = RveState;
+
+    fn formulation(&self) -> Formulation {
+        Formulation::Micropolar
+    }
+
+    fn initial_state(&self, gp: &GaussPointId) -> RveState {
+        RveState {
+            config: Configuration::virgin(self.realization(gp.index)),
+            out: PointOutput::default(),
+        }
+    }
+
+    fn evaluate(
+        &self,
+        gp: &GaussPointId,
+        kin: &Kinematics,
+        committed: &RveState,
+        trial: &mut RveState,
+    ) -> Result<Response, MaterialError> {
+        let Kinematics::Micropolar { h, phi, kappa } = *kin else {
+            return Err(MaterialError(
+                "the RVE material needs micropolar kinematics (u, φ)".into(),
+            ));
+        };
+        let g = micropolar_g(h, phi, kappa);
+        let resp = self.respond(gp, &g, committed, trial)?;
+        let (s, c) = reduce_micropolar(&resp.sigma, &resp.tangent);
+        let mut r = Response::zero(6);
+        r.stress[..6].copy_from_slice(&s);
+        r.tangent[..36].copy_from_slice(&c);
+        r.energy_density = resp.energy_density;
+        if r.stress[..6].iter().chain(&r.tangent[..36]).any(|x| !x.is_finite()) {
+            return Err(MaterialError(format!(
+                "RVE (seed {}): non-finite stress or tangent",
+                self.realization(gp.index).seed
+            )));
+        }
+        Ok(r)
+    }
+
+    fn symmetric_tangent(&self) -> bool {
+        // Contacts (finite-difference tangents, volume adjustment) make it non-symmetric.
+        self.spec.contact_stiffness.is_none()
+    }
+
+    fn history_names(&self) -> Vec<&'static str> {
+        vec![
+            "damage",
+            "broken_bonds",
+            "energy_density",
+            "fluctuation",
+            "fallback",
+        ]
+    }
+
+    fn history_values(&self, state: &RveState, out: &mut Vec<f64>) {
+        let o = &state.out;
+        out.extend_from_slice(&[
+            o.damage,
+            o.broken as f64,
+            o.energy_density,
+            o.fluctuation_norm,
+            f64::from(u8::from(o.fallback)),
+        ]);
+    }
+}

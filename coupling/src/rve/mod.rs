@@ -1,0 +1,796 @@
+//! The DEM RVE as a material point (DESIGN.md, "The coupling"; seed sect. 8.3.1, 8.4, 9.2.3).
+//!
+//! # The RVE
+//! A dense Voronoi sample of the vectorizable random lattice (spacing `d`, irregularity `a`)
+//! is generated in a square around the origin; `RVE_k` is cut from it by the homogenization's
+//! rule (`micro_dem::homogenize::rve`, sect. 8.4.1): the members lie inside the circle of
+//! radius `(k + 1)/2 · d̄` about the base particle nearest the centre, the boundary particles
+//! are the members with a neighbour outside, and `V = V₂` is the area of the polygon through
+//! their centres. The members alone, bonded by beams on their shared edges (or not bonded: a
+//! granular RVE) and interacting by contact ([`micro_dem::statics`]), form the RVE.
+//!
+//! # Kinematics and boundary conditions
+//! Positions `X` are measured from the members' area centroid. Micropolar order, generalized
+//! coordinates `g = (H11, H12, H21, H22, φ̄, κ1, κ2)`; second-gradient order, `g = (H11, H12,
+//! H21, H22, G111, G112, G122, G211, G212, G222)` (`G_ijk = ∂²u_i/∂x_j∂x_k`). The fluctuation
+//! of a particle is its displacement (rotation) minus the affine field at its centre. Two
+//! boundary conditions of sect. 9.2.3:
+//! * [`Boundary::Affine`] — case b), `w̃ = 0` on ∂R: every boundary particle gets
+//!   `u = H·X`, `φ = φ̄ + κ·X` (micropolar), or `u = H·X + ½ G:(X ⊗ X)` with free rotations
+//!   (gradient); the interior relaxes.
+//! * [`Boundary::Minimal`] — the weakest form (9.21) itself, `∮ w̃ ⊗ n da = 0`: only the
+//!   boundary averages are prescribed, `Σ_b u_b ⊗ a_b = V H`, `Σ_b φ_b a_b = V κ` (the
+//!   discrete (8.26)–(8.28) with the boundary particle's share `a_b = ½(Δw n)_{b−1} +
+//!   ½(Δw n)_b` of the polygon ∂R₂), the perimeter-weighted mean boundary rotation
+//!   `φ̄ + κ·X̄` and the mean boundary displacement `H X̄` (no rigid drift), by Lagrange
+//!   multipliers ([`micro_dem::statics::Constraint`]); every particle relaxes. The boundary
+//!   tractions come out uniform (`f_b = T a_b` for the H rows), so (8.22) returns exactly the
+//!   multipliers. A band of broken bonds may cross the RVE and let its parts slide — the
+//!   micro-mechanism of softening under compression, which affine boundaries suppress (with
+//!   the seed's rule (4.3) a compressed beam never breaks, so under affine kinematics with a
+//!   compressive principal strain a strut network always carries load).
+//!
+//! # Stress and Hill–Mandel
+//! With the boundary DOFs `q_b = A g` and the reactions `f_b` (the loads from outside that
+//! hold the boundary particles), the generalized stress is `Σ = (1/V) Aᵀ f_b`: its H rows are
+//! `T_ij = (1/V) Σ f_i X_j` (8.22), its κ rows `M_j = (1/V) Σ m X_j` (8.25), its φ̄ row
+//! `(1/V) Σ m = T_12 − T_21` by the moment balance of the RVE, and for the gradient order its G
+//! rows are the higher-order stress `Q_ijk = (1/V) Σ f_i X_j X_k` of (9.26) (conjugate to
+//! `G/2`, with `Q_i12` conjugate to the one independent `G_i12`). The boundary work is
+//! `Σ f_b·q_b = V Σ·g`: Σ is work-conjugate to g (Hill–Mandel), and the tangent
+//! `∂Σ/∂g = (1/V) Aᵀ K_cond A` is the condensed stiffness projected onto g ([`tangent`]).
+//!
+//! The reported T and M are the homogenization's micropolar averages
+//! (`micro_dem::homogenize::micropolar`) of the reactions — split into cohesive and contact
+//! parts, the contact part volume-adjusted by (8.37) when `adjust_volume` is set — on the
+//! reference configuration (the small-strain macro theory's conjugate of H). The adjustment
+//! scales the contact part of T only (sect. 8.4.2); with it T is no longer exactly conjugate to
+//! H once contacts carry load (the tangent is still the exact derivative of what is returned).
+//!
+//! # Why geometrically linear bonds by default
+//! The macro theory is small-strain: its strain is linear in the displacement gradient and the
+//! RVE's rigid rotation is the linearized one (`H12 = −θ`, `H21 = θ`, `φ̄ = θ`). With
+//! small-displacement beams ([`micro_dem::statics::BondKinematics::Linear`]) the RVE is then
+//! an exactly linear material of the macro strain until a bond breaks or a contact closes,
+//! invariant under that rigid rotation (so the 7×7 tangent reduces exactly to the 6×6 in
+//! (ε̄, κ)), and an FE² solution in the elastic regime equals the macro solution with the
+//! RVE's condensed moduli to round-off. Co-rotational beams are an option; they add the
+//! geometric nonlinearity of the bonds, which a small-strain macro theory does not represent.
+
+pub mod average;
+pub mod implicit;
+pub mod material;
+pub mod relax;
+pub mod tangent;
+
+pub use material::{RveMaterial, RveState};
+
+use faer::Mat;
+use micro_dem::bond::beam::{BeamMaterial, BreakingRule};
+use micro_dem::statics::Breaking;
+use micro_dem::generate::{Region, dense_specimen};
+use micro_dem::geometry::Vec2;
+use micro_dem::homogenize::rve::{Assembly, Rve, RveSize};
+use micro_dem::statics::{
+    BondKinematics, BreakEvent, Constraint, EquilibriumReport, NewtonOptions, Prescribed,
+    RelaxOptions, StaticModel, StaticsError, StaticsParams, Workspace,
+};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// The continuum the RVE feeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Order {
+    /// `g = (H, φ̄, κ)`, 7 coordinates.
+    Micropolar,
+    /// `g = (H, G)`, 10 coordinates.
+    Gradient,
+}
+
+impl Order {
+    /// Number of generalized coordinates.
+    pub fn m(self) -> usize {
+        match self {
+            Order::Micropolar => 7,
+            Order::Gradient => 10,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Micropolar => "micropolar",
+            Order::Gradient => "gradient",
+        }
+    }
+}
+
+/// Cohesion of the RVE.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cohesion {
+    /// Beams on every shared edge; breakable by (4.3) with `breaking`.
+    Beam {
+        material: BeamMaterial,
+        breaking: Option<Breaking>,
+    },
+    /// Granular: contacts only.
+    None,
+}
+
+/// The RVE's boundary condition (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Boundary {
+    /// Boundary particles follow the affine (or quadratic) field.
+    Affine,
+    /// Only the boundary averages (9.21) are prescribed.
+    Minimal,
+}
+
+impl Boundary {
+    pub fn name(self) -> &'static str {
+        match self {
+            Boundary::Affine => "affine",
+            Boundary::Minimal => "minimal",
+        }
+    }
+}
+
+/// Which quasi-static solver equilibrates the interior.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SolverKind {
+    /// Newton with line search ([`implicit`]).
+    Implicit,
+    /// Dynamic relaxation ([`relax`]).
+    Relax,
+}
+
+/// Solver controls.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSpec {
+    pub kind: SolverKind,
+    pub newton: NewtonOptions,
+    pub relax: RelaxOptions,
+    /// Fall back to dynamic relaxation when Newton does not converge.
+    pub fallback: bool,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            kind: SolverKind::Implicit,
+            newton: NewtonOptions::default(),
+            relax: RelaxOptions::default(),
+            fallback: true,
+        }
+    }
+}
+
+/// Everything that defines an RVE material (one realization per seed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RveSpec {
+    /// `RVE_k`: about k particles across.
+    pub size: u32,
+    /// Lattice spacing `d` (cm).
+    pub spacing: f64,
+    /// Lattice irregularity `a` ∈ [0, 1].
+    pub irregularity: f64,
+    pub cohesion: Cohesion,
+    /// Contact stiffness `E_p` (kN/cm²); `None`: no contacts.
+    pub contact_stiffness: Option<f64>,
+    pub kinematics: BondKinematics,
+    pub order: Order,
+    pub boundary: Boundary,
+    /// Volume adjustment of the contact stress (8.37).
+    pub adjust_volume: bool,
+    pub solver: SolverSpec,
+}
+
+impl RveSpec {
+    /// The default scene's RVE: `RVE_7` of the seed's beam material (sect. 4.5.1: `E_b = 1000
+    /// kN/cm²`, `ε_max = 3 %`, `φ_max = 3°`, `E_p = 100 kN/cm²`) on a lattice of spacing 1 cm,
+    /// `a = 1`, small-displacement beams, micropolar order, volume adjustment, implicit solver.
+    pub fn seed_beam() -> Self {
+        RveSpec {
+            size: 7,
+            spacing: 1.0,
+            irregularity: 1.0,
+            cohesion: Cohesion::Beam {
+                material: BeamMaterial::from_young(1000.0),
+                breaking: Some(Breaking::seed_rule(BreakingRule::seed())),
+            },
+            contact_stiffness: Some(100.0),
+            kinematics: BondKinematics::Linear,
+            order: Order::Micropolar,
+            boundary: Boundary::Affine,
+            adjust_volume: true,
+            solver: SolverSpec::default(),
+        }
+    }
+}
+
+/// Why an RVE cannot be built (bad input) — the key it concerns and the rule.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {rule}")]
+pub struct SpecError {
+    /// Scene key below `[rve]`, e.g. "size".
+    pub key: &'static str,
+    pub rule: String,
+}
+
+fn spec_err(key: &'static str, rule: impl Into<String>) -> SpecError {
+    SpecError {
+        key,
+        rule: rule.into(),
+    }
+}
+
+/// The smallest RVE size of the gradient order (two rings of particles about the base).
+pub const MIN_GRADIENT_SIZE: u32 = 5;
+
+/// The exactly linear response of an intact RVE (small-displacement beams, no contact):
+/// `q = L g` for every DOF, `Σ = C g`, and the linearized deformation of every bond.
+#[derive(Debug, Clone)]
+pub struct LinearCache {
+    /// `∂q/∂g` (all DOFs × m).
+    pub l: Mat<f64>,
+    /// `∂Σ/∂g` (row-major m × m).
+    pub c: Vec<f64>,
+    /// Per bond, rows (ε, θ_i, θ_j) of `∂d/∂g` (3 × m, row-major).
+    pub bond_maps: Vec<Vec<f64>>,
+}
+
+/// One RVE realization: geometry, force model, boundary map, and the linear response.
+pub struct Realization {
+    pub seed: u64,
+    pub order: Order,
+    pub model: StaticModel,
+    /// The homogenization's view: the generated assembly and the RVE cut from it.
+    pub assembly: Assembly,
+    pub rve: Rve,
+    /// Assembly index of every member (the model's particle k is `members[k]`).
+    pub members: Vec<usize>,
+    /// Boundary particles (model indices), in polygon order.
+    pub boundary: Vec<usize>,
+    pub boundary_kind: Boundary,
+    /// Prescribed (eliminated) DOFs: the boundary particles' for affine boundaries.
+    pub pres: Prescribed,
+    /// Map of the prescribed DOFs, `q_p = A_p g` (rows in the order of `pres.fixed()`).
+    pub a_p: Mat<f64>,
+    /// Minimal boundaries: the constraint matrix `C` (k × DOFs) and `B = C · affine` (k × m),
+    /// `C q = B g`.
+    pub constraints: Option<(Mat<f64>, Mat<f64>)>,
+    /// The boundary particles' DOFs (the stress DOFs) and their affine map `A_s`.
+    pub stress_dofs: Vec<usize>,
+    pub a_s: Mat<f64>,
+    /// Reference centres measured from `centroid`.
+    pub x: Vec<Vec2>,
+    /// Area centroid of the members.
+    pub centroid: Vec2,
+    /// `V = V₂` (cm²).
+    pub volume: f64,
+    /// The contact part's multiplier of (8.37), `√(V₂/V₁)` (1 without the adjustment).
+    pub contact_factor: f64,
+    /// Present for small-displacement beams when the intact RVE has no contact candidate
+    /// without a bond.
+    pub linear: Option<LinearCache>,
+    /// Candidate pairs without a bond (they may touch even in the intact RVE).
+    pub loose_pairs: Vec<usize>,
+}
+
+impl std::fmt::Debug for Realization {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Realization")
+            .field("seed", &self.seed)
+            .field("particles", &self.model.len())
+            .field("boundary", &self.boundary.len())
+            .field("bonds", &self.model.bonds().len())
+            .field("volume", &self.volume)
+            .finish()
+    }
+}
+
+impl Realization {
+    /// Generates and cuts the RVE of `spec` with the seeded generator `seed`.
+    pub fn build(spec: &RveSpec, seed: u64) -> Result<Self, SpecError> {
+        if spec.size < 3 {
+            return Err(spec_err(
+                "size",
+                format!("RVE_{} is too small: RVE_k needs k ≥ 3", spec.size),
+            ));
+        }
+        if spec.order == Order::Gradient && spec.size < MIN_GRADIENT_SIZE {
+            return Err(spec_err(
+                "size",
+                format!(
+                    "RVE_{} is too small for the gradient order: it needs RVE_{MIN_GRADIENT_SIZE} or larger (two particle rings about the base, so that the quadratic boundary field is resolved)",
+                    spec.size
+                ),
+            ));
+        }
+        if !(spec.spacing.is_finite() && spec.spacing > 0.0) {
+            return Err(spec_err("spacing", "must be a finite length > 0"));
+        }
+        let nside = spec.size as f64 + 4.0;
+        let half = 0.5 * nside * spec.spacing;
+        let region = Region::Rectangle {
+            min: Vec2::new(-half, -half),
+            max: Vec2::new(half, half),
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let tess = dense_specimen(&region, spec.spacing, spec.irregularity, &mut rng)
+            .map_err(|e| spec_err("irregularity", e.to_string()))?;
+        let assembly = Assembly::from_tessellation(&tess);
+        let base = (0..tess.cells.len())
+            .min_by(|&a, &b| {
+                let da = tess.cells[a].centroid().norm_squared();
+                let db = tess.cells[b].centroid().norm_squared();
+                da.total_cmp(&db).then(a.cmp(&b))
+            })
+            .expect("a dense specimen has particles");
+        let rve = Rve::build(&assembly, base, RveSize(spec.size))
+            .map_err(|e| spec_err("size", e.to_string()))?;
+        let members = rve.members.clone();
+        let local_of = |k: usize| members.binary_search(&k).ok();
+        let polys: Vec<_> = members.iter().map(|&k| tess.cells[k].clone()).collect();
+        let mut bonds = Vec::new();
+        if let Cohesion::Beam { .. } = spec.cohesion {
+            for e in &tess.neighbours {
+                if let (Some(i), Some(j)) = (local_of(e.i), local_of(e.j)) {
+                    bonds.push((i.min(j), i.max(j), e.length()));
+                }
+            }
+        }
+        let params = StaticsParams {
+            beam: match spec.cohesion {
+                Cohesion::Beam { material, .. } => Some(material),
+                Cohesion::None => None,
+            },
+            contact_stiffness: spec.contact_stiffness,
+            kinematics: spec.kinematics,
+        };
+        let model = StaticModel::new(&polys, &bonds, params).map_err(|e| {
+            spec_err(
+                match e {
+                    micro_dem::statics::ModelError::ContactStiffness(_) => "contact.E_p",
+                    _ => "beam",
+                },
+                e.to_string(),
+            )
+        })?;
+        let boundary: Vec<usize> = rve.boundary_local.clone();
+        let area: f64 = model.areas().iter().sum();
+        let centroid = model
+            .centres()
+            .iter()
+            .zip(model.areas())
+            .fold(Vec2::zeros(), |s, (c, a)| s + *a * c)
+            / area;
+        let x: Vec<Vec2> = model.centres().iter().map(|c| c - centroid).collect();
+        let n = model.len();
+        let m = spec.order.m();
+        let map_of = |dofs: &[usize]| {
+            let mut a = Mat::<f64>::zeros(dofs.len(), m);
+            for (row, &d) in dofs.iter().enumerate() {
+                let aff = affine_row(spec.order, x[d / 3], d % 3);
+                for (col, v) in aff.iter().enumerate().take(m) {
+                    a[(row, col)] = *v;
+                }
+            }
+            a
+        };
+        let (pres, constraints) = match (spec.boundary, spec.order) {
+            (Boundary::Affine, Order::Micropolar) => (Prescribed::particles(n, &boundary), None),
+            (Boundary::Affine, Order::Gradient) => {
+                let mut mask = vec![false; 3 * n];
+                for &b in &boundary {
+                    mask[3 * b] = true;
+                    mask[3 * b + 1] = true;
+                }
+                (Prescribed::from_mask(mask), None)
+            }
+            (Boundary::Minimal, Order::Micropolar) => {
+                let c = minimal_constraints(&rve, &boundary, &x, n);
+                let all: Vec<usize> = (0..3 * n).collect();
+                let aff = map_of(&all);
+                let b = &c * &aff;
+                (Prescribed::from_mask(vec![false; 3 * n]), Some((c, b)))
+            }
+            (Boundary::Minimal, Order::Gradient) => {
+                return Err(spec_err(
+                    "boundary",
+                    "minimal boundary conditions are implemented for the micropolar order only; use boundary = \"affine\" with order = \"gradient\"",
+                ));
+            }
+        };
+        let a_p = map_of(pres.fixed());
+        let stress_dofs: Vec<usize> = boundary
+            .iter()
+            .flat_map(|&b| [3 * b, 3 * b + 1, 3 * b + 2])
+            .collect();
+        let a_s = map_of(&stress_dofs);
+        check_rank(&a_s, spec, rve.radius)?;
+        let contact_factor = if spec.adjust_volume && spec.order == Order::Micropolar {
+            1.0 / rve.perimeter_ratio()
+        } else {
+            1.0
+        };
+        let loose_pairs: Vec<usize> = model
+            .contact_candidates()
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.bond.is_none())
+            .map(|(k, _)| k)
+            .collect();
+        let mut r = Realization {
+            seed,
+            order: spec.order,
+            volume: rve.v2,
+            model,
+            assembly,
+            rve,
+            members,
+            boundary,
+            boundary_kind: spec.boundary,
+            pres,
+            a_p,
+            constraints,
+            stress_dofs,
+            a_s,
+            x,
+            centroid,
+            contact_factor,
+            linear: None,
+            loose_pairs,
+        };
+        if spec.kinematics == BondKinematics::Linear && !r.model.bonds().is_empty() {
+            r.linear = tangent::linear_cache(&r);
+        }
+        Ok(r)
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.model.len()
+    }
+
+    /// The constraint right-hand side `B g` (empty for affine boundaries).
+    pub fn constraint_rhs(&self, g: &[f64]) -> Vec<f64> {
+        match &self.constraints {
+            None => Vec::new(),
+            Some((_, b)) => (0..b.nrows())
+                .map(|i| (0..b.ncols()).map(|j| b[(i, j)] * g[j]).sum())
+                .collect(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.model.is_empty()
+    }
+
+    /// The affine DOFs of every particle for the generalized coordinates `g` (the boundary
+    /// field extended over the RVE; for the gradient order the rotation is the continuum's
+    /// `ω = ½(u_2,1 − u_1,2)` at the centre).
+    pub fn affine(&self, g: &[f64], out: &mut [f64]) {
+        for (p, x) in self.x.iter().enumerate() {
+            for c in 0..3 {
+                let row = affine_row(self.order, *x, c);
+                out[3 * p + c] = row.iter().zip(g).map(|(a, b)| a * b).sum();
+            }
+        }
+    }
+
+    /// RMS over the particles of the displacement fluctuation `|u − u_affine|` (cm).
+    pub fn fluctuation_norm(&self, q: &[f64], g: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for (p, x) in self.x.iter().enumerate() {
+            let u1: f64 = affine_row(self.order, *x, 0)
+                .iter()
+                .zip(g)
+                .map(|(a, b)| a * b)
+                .sum();
+            let u2: f64 = affine_row(self.order, *x, 1)
+                .iter()
+                .zip(g)
+                .map(|(a, b)| a * b)
+                .sum();
+            s += (q[3 * p] - u1).powi(2) + (q[3 * p + 1] - u2).powi(2);
+        }
+        (s / self.len() as f64).sqrt()
+    }
+}
+
+/// Row of the affine map for DOF component `c` (0: u1, 1: u2, 2: φ) of a particle at `x`.
+pub fn affine_row(order: Order, x: Vec2, c: usize) -> [f64; 10] {
+    let (x1, x2) = (x.x, x.y);
+    let mut r = [0.0; 10];
+    match (order, c) {
+        (Order::Micropolar, 0) => {
+            r[0] = x1;
+            r[1] = x2;
+        }
+        (Order::Micropolar, 1) => {
+            r[2] = x1;
+            r[3] = x2;
+        }
+        (Order::Micropolar, _) => {
+            r[4] = 1.0;
+            r[5] = x1;
+            r[6] = x2;
+        }
+        (Order::Gradient, 0) => {
+            r[0] = x1;
+            r[1] = x2;
+            r[4] = 0.5 * x1 * x1;
+            r[5] = x1 * x2;
+            r[6] = 0.5 * x2 * x2;
+        }
+        (Order::Gradient, 1) => {
+            r[2] = x1;
+            r[3] = x2;
+            r[7] = 0.5 * x1 * x1;
+            r[8] = x1 * x2;
+            r[9] = 0.5 * x2 * x2;
+        }
+        (Order::Gradient, _) => {
+            // ω = ½(u2,1 − u1,2): u2,1 = H21 + G211 x1 + G212 x2, u1,2 = H12 + G112 x1 + G122 x2.
+            r[2] = 0.5;
+            r[1] = -0.5;
+            r[7] = 0.5 * x1;
+            r[8] = 0.5 * x2;
+            r[5] = -0.5 * x1;
+            r[6] = -0.5 * x2;
+        }
+    }
+    r
+}
+
+/// The minimal boundary conditions (module docs) as rows over all DOFs: H (4, order of g),
+/// φ̄, κ (2), mean boundary displacement (2), each normalized to an average.
+fn minimal_constraints(rve: &Rve, boundary: &[usize], x: &[Vec2], n: usize) -> Mat<f64> {
+    let nb = boundary.len();
+    let mut c = Mat::<f64>::zeros(9, 3 * n);
+    let v = rve.v2;
+    let perimeter: f64 = rve.widths.iter().sum();
+    for (i, &b) in boundary.iter().enumerate() {
+        let prev = (i + nb - 1) % nb;
+        let a = 0.5 * (rve.widths[prev] * rve.normals[prev] + rve.widths[i] * rve.normals[i]);
+        let w = 0.5 * (rve.widths[prev] + rve.widths[i]);
+        let (du1, du2, dphi) = (3 * b, 3 * b + 1, 3 * b + 2);
+        // Σ u_i a_j = V H_ij: rows H11, H12, H21, H22.
+        c[(0, du1)] = a.x / v;
+        c[(1, du1)] = a.y / v;
+        c[(2, du2)] = a.x / v;
+        c[(3, du2)] = a.y / v;
+        // Perimeter-weighted mean boundary rotation.
+        c[(4, dphi)] = w / perimeter;
+        // Σ φ a_j = V κ_j.
+        c[(5, dphi)] = a.x / v;
+        c[(6, dphi)] = a.y / v;
+        // Mean boundary displacement.
+        c[(7, du1)] = w / perimeter;
+        c[(8, du2)] = w / perimeter;
+    }
+    let _ = x;
+    c
+}
+
+/// Refuses a boundary map that cannot resolve every generalized coordinate (an RVE too small
+/// for the order): the columns of `A`, scaled by the RVE radius, must be independent.
+fn check_rank(a: &Mat<f64>, spec: &RveSpec, radius: f64) -> Result<(), SpecError> {
+    let m = a.ncols();
+    let scale: Vec<f64> = (0..m)
+        .map(|j| match (spec.order, j) {
+            (Order::Micropolar, 4) => 1.0,
+            (Order::Micropolar, 5 | 6) | (_, 0..=3) => radius,
+            _ => radius * radius,
+        })
+        .collect();
+    let g = nalgebra::DMatrix::from_fn(m, m, |i, j| {
+        (0..a.nrows())
+            .map(|r| a[(r, i)] * a[(r, j)] / (scale[i] * scale[j]))
+            .sum::<f64>()
+    });
+    let eig = g.symmetric_eigen().eigenvalues;
+    let (lo, hi) = eig
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &e| (l.min(e), h.max(e)));
+    if !(lo > 1e-10 * hi) {
+        return Err(spec_err(
+            "size",
+            format!(
+                "RVE_{} is too small for the {} order: its {} boundary-DOF map has rank below {m} (eigenvalue ratio {:.2e}); use a larger RVE",
+                spec.size,
+                spec.order.name(),
+                a.nrows(),
+                lo / hi
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The history of one RVE: DOFs, broken bonds, and the coordinates it was last solved for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Configuration {
+    pub q: Vec<f64>,
+    pub broken: Vec<bool>,
+    pub g: [f64; 10],
+}
+
+impl Configuration {
+    /// The unloaded, intact RVE.
+    pub fn virgin(real: &Realization) -> Self {
+        Configuration {
+            q: vec![0.0; real.model.n_dofs()],
+            broken: vec![false; real.model.bonds().len()],
+            g: [0.0; 10],
+        }
+    }
+
+    pub fn n_broken(&self) -> usize {
+        self.broken.iter().filter(|b| **b).count()
+    }
+}
+
+/// What one RVE evaluation returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RveResponse {
+    pub order: Order,
+    /// Generalized stress `Σ = (1/V) Aᵀ f_b` (module docs), `m` entries.
+    pub sigma: Vec<f64>,
+    /// `T` (row i, column j: `T_ij`), from the homogenization's averages.
+    pub t: [[f64; 2]; 2],
+    /// `M = (M1, M2)` (micropolar order).
+    pub m: [f64; 2],
+    /// `Q_ijk = q[i][j][k]` of (9.26) (gradient order).
+    pub q: Option<[[[f64; 2]; 2]; 2]>,
+    /// `∂Σ/∂g`, row-major `m × m`.
+    pub tangent: Vec<f64>,
+    /// Stored energy / V (kN/cm).
+    pub energy_density: f64,
+    /// RMS displacement fluctuation (cm).
+    pub fluctuation_norm: f64,
+    /// Bonds broken in this evaluation, in order.
+    pub events: Vec<BreakEvent>,
+    pub broken_total: usize,
+    pub contacts: usize,
+    /// Newton iterations (or relaxation steps) of the last equilibrium solve.
+    pub iterations: usize,
+    /// Dynamic relaxation took over from a stalled Newton solve.
+    pub fallback: bool,
+    /// A singular interior stiffness was regularized (floating particles or a mechanism).
+    pub regularized: bool,
+    /// Solved by the precomputed linear response.
+    pub linear: bool,
+}
+
+/// Why an evaluation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RveFailure {
+    #[error("non-finite macro kinematics (component {0} of g)")]
+    NonFinite(usize),
+    #[error("{solver}: {source}")]
+    Statics {
+        solver: &'static str,
+        source: StaticsError,
+    },
+}
+
+/// One quasi-static solver of the RVE interior (the breaking loop calls it after every event).
+pub trait RveSolver {
+    fn name(&self) -> &'static str;
+    fn equilibrate(
+        &self,
+        model: &StaticModel,
+        q: &mut [f64],
+        broken: &[bool],
+        pres: &Prescribed,
+        cons: Option<&Constraint<'_>>,
+        ws: &mut Workspace,
+    ) -> Result<EquilibriumReport, StaticsError>;
+}
+
+/// Equilibrates the interior of `q` (prescribed entries kept) with the scene's solver —
+/// Newton falling back to dynamic relaxation when it stalls, if allowed — breaking bonds one
+/// event at a time under `rule`. Returns the last solve's report and whether the fallback was
+/// used; appends the failures to `events`.
+pub fn equilibrate_breaking(
+    real: &Realization,
+    spec: &RveSpec,
+    rule: Option<&Breaking>,
+    g: &[f64],
+    q: &mut [f64],
+    broken: &mut [bool],
+    events: &mut Vec<BreakEvent>,
+) -> Result<(EquilibriumReport, bool), RveFailure> {
+    let rhs = real.constraint_rhs(g);
+    let cons = real
+        .constraints
+        .as_ref()
+        .map(|(c, _)| Constraint { c: c.as_ref(), rhs: &rhs });
+    let cons = cons.as_ref();
+    let mut ws = Workspace::new(&real.model, &real.pres, cons.map_or(0, |c| c.rows()));
+    let mut fallback = false;
+    let implicit = implicit::Implicit(spec.solver.newton);
+    let relax = relax::Relax(spec.solver.relax);
+    let max_events = spec.solver.newton.max_events;
+    let rep = micro_dem::statics::break_one_at_a_time(
+        &real.model,
+        q,
+        broken,
+        rule,
+        max_events,
+        events,
+        |q, broken| match spec.solver.kind {
+            SolverKind::Relax => {
+                relax.equilibrate(&real.model, q, broken, &real.pres, cons, &mut ws)
+            }
+            SolverKind::Implicit => {
+                let q0 = q.to_vec();
+                match implicit.equilibrate(&real.model, q, broken, &real.pres, cons, &mut ws) {
+                    Ok(r) => Ok(r),
+                    Err(e @ StaticsError::NotConverged { .. }) if spec.solver.fallback => {
+                        // Restart from the predictor, not from where Newton stalled.
+                        q.copy_from_slice(&q0);
+                        fallback = true;
+                        relax
+                            .equilibrate(&real.model, q, broken, &real.pres, cons, &mut ws)
+                            .map_err(|_| e)
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+        },
+    )
+    .map_err(|source| RveFailure::Statics {
+        solver: match spec.solver.kind {
+            SolverKind::Implicit => implicit.name(),
+            SolverKind::Relax => relax.name(),
+        },
+        source,
+    })?;
+    Ok((rep, fallback))
+}
+
+/// Evaluates the RVE at `g` starting from the configuration `from`, writing the new
+/// configuration into `to` (whose buffers are reused). `rule` is the breaking rule of this
+/// material point (`None`: unbreakable).
+pub fn evaluate(
+    real: &Realization,
+    spec: &RveSpec,
+    rule: Option<&Breaking>,
+    g: &[f64],
+    from: &Configuration,
+    to: &mut Configuration,
+) -> Result<RveResponse, RveFailure> {
+    let m = real.order.m();
+    if let Some(k) = g.iter().take(m).position(|x| !x.is_finite()) {
+        return Err(RveFailure::NonFinite(k));
+    }
+    to.q.clone_from(&from.q);
+    to.broken.clone_from(&from.broken);
+    to.g = [0.0; 10];
+    to.g[..m].copy_from_slice(&g[..m]);
+    if let Some(lin) = &real.linear
+        && !from.broken.iter().any(|b| *b)
+        && let Some(resp) = tangent::linear_response(real, lin, rule, g, &mut to.q)
+    {
+        return Ok(resp);
+    }
+    // Predictor: the previous configuration plus the affine increment; boundary exact.
+    let mut aff_new = vec![0.0; real.model.n_dofs()];
+    let mut aff_old = vec![0.0; real.model.n_dofs()];
+    real.affine(g, &mut aff_new);
+    real.affine(&from.g[..m], &mut aff_old);
+    for d in 0..to.q.len() {
+        if real.pres.is_fixed(d) {
+            to.q[d] = aff_new[d];
+        } else {
+            to.q[d] += aff_new[d] - aff_old[d];
+        }
+    }
+    let mut events = Vec::new();
+    let (rep, fallback) =
+        equilibrate_breaking(real, spec, rule, g, &mut to.q, &mut to.broken, &mut events)?;
+    let resp = tangent::full_response(real, g, to, &rep, events, fallback);
+    Ok(resp)
+}

@@ -1,0 +1,317 @@
+//! The tangent handed to the macro solver: the RVE stiffness condensed onto the boundary,
+//! `K_bb − K_bi K_ii⁻¹ K_ib`, projected onto the macro kinematics by the boundary map `A`,
+//! `∂Σ/∂g = (1/V) Aᵀ K_cond A` (7 × 7 for the micropolar order, 10 × 10 for the gradient
+//! order), computed from the interior factorization with `m` right-hand sides
+//! ([`micro_dem::statics::condense`]). With the volume adjustment the contact part of the T
+//! rows is scaled like the stress it differentiates.
+//!
+//! # The 6 × 6 in (ε̄, κ)
+//! The micropolar response depends on `(H, φ̄)` only through `ε̄ = H + E φ̄`
+//! (`ε̄12 = H12 + φ̄`, `ε̄21 = H21 − φ̄`): a rigid rotation `H12 = −θ, H21 = θ, φ̄ = θ` is a
+//! null direction of the geometrically linear RVE, so `C₇ r = 0` for
+//! `r = (0, −1, 1, 0, 1, 0, 0)`, and the φ̄ row of Σ is `T12 − T21`. The macro's strain vector
+//! `(ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2)` is `g` with `φ̄ = 0`, so its stress vector and 6 × 6
+//! tangent are the rows and columns [`MICROPOLAR_INDEX`] of Σ and C₇.
+//!
+//! # The linear response
+//! An intact RVE with small-displacement beams and no contact is linear: `q = L g` with
+//! `L = [A; −Z]`, `Σ = C g`. [`linear_cache`] computes `L`, `C` and each bond's deformation map
+//! once per realization; [`linear_response`] then evaluates a material point with a matrix
+//! product, and returns `None` (take the full path) when a bond would break or a contact
+//! would close at `g`.
+
+use super::average;
+use super::{Configuration, LinearCache, Order, Realization, RveResponse};
+use micro_dem::bond::beam::BeamDeformation;
+use micro_dem::statics::Breaking;
+use micro_dem::geometry::{MAX_VERTICES, Vec2, overlap};
+use micro_dem::statics::{
+    BreakEvent, Condensed, ElementKind, EquilibriumReport, Sink, Workspace, condense,
+};
+use nalgebra::Matrix6;
+
+/// Positions in `g` of the macro strain components (ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2).
+pub const MICROPOLAR_INDEX: [usize; 6] = [0, 3, 1, 2, 5, 6];
+
+/// The generalized coordinates of micropolar kinematics (h[i][j] = H_ij).
+pub fn micropolar_g(h: [[f64; 2]; 2], phi: f64, kappa: [f64; 2]) -> [f64; 10] {
+    let mut g = [0.0; 10];
+    g[..7].copy_from_slice(&[h[0][0], h[0][1], h[1][0], h[1][1], phi, kappa[0], kappa[1]]);
+    g
+}
+
+/// The stress vector (T11, T22, T12, T21, M1, M2) and the 6 × 6 tangent (row-major) of a
+/// micropolar response (module docs).
+pub fn reduce_micropolar(sigma: &[f64], c7: &[f64]) -> ([f64; 6], [f64; 36]) {
+    let mut s = [0.0; 6];
+    let mut c = [0.0; 36];
+    for (a, &ia) in MICROPOLAR_INDEX.iter().enumerate() {
+        s[a] = sigma[ia];
+        for (b, &ib) in MICROPOLAR_INDEX.iter().enumerate() {
+            c[a * 6 + b] = c7[ia * 7 + ib];
+        }
+    }
+    (s, c)
+}
+
+/// Row scaling of the contact part: the T rows (0..4) by the volume-adjustment factor.
+fn contact_row_scale(real: &Realization, row: usize) -> f64 {
+    if real.order == Order::Micropolar && row < 4 {
+        real.contact_factor
+    } else {
+        1.0
+    }
+}
+
+/// `∂Σ/∂g` from a condensation (row-major).
+pub fn projected(real: &Realization, c: &Condensed) -> Vec<f64> {
+    let m = c.m;
+    let mut out = vec![0.0; m * m];
+    for i in 0..m {
+        let s = contact_row_scale(real, i);
+        for j in 0..m {
+            out[i * m + j] = (c.cohesive[i * m + j] + s * c.contact[i * m + j]) / real.volume;
+        }
+    }
+    out
+}
+
+/// The linear response of the intact realization (module docs); `None` unless small-
+/// displacement beams and at least one bond.
+pub fn linear_cache(real: &Realization) -> Option<LinearCache> {
+    let model = &real.model;
+    let n = model.n_dofs();
+    let m = real.order.m();
+    let q = vec![0.0; n];
+    let broken = vec![false; model.bonds().len()];
+    let cond = condensation(real, &q, &broken);
+    if cond.regularized {
+        return None;
+    }
+    let l = cond.y.clone();
+    let _ = (n, m);
+    let bond_maps = model
+        .bonds()
+        .iter()
+        .map(|b| {
+            let dofs = [
+                3 * b.i,
+                3 * b.i + 1,
+                3 * b.i + 2,
+                3 * b.j,
+                3 * b.j + 1,
+                3 * b.j + 2,
+            ];
+            let b0 = b.b0();
+            let mut out = vec![0.0; 3 * m];
+            for r in 0..3 {
+                for (c, &d) in dofs.iter().enumerate() {
+                    for g in 0..m {
+                        out[r * m + g] += b0[(r, c)] * l[(d, g)];
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    Some(LinearCache {
+        l,
+        c: projected(real, &cond),
+        bond_maps,
+    })
+}
+
+/// The condensation of the RVE at `q` with its boundary conditions.
+pub fn condensation(real: &Realization, q: &[f64], broken: &[bool]) -> Condensed {
+    let k = real.constraints.as_ref().map_or(0, |(c, _)| c.nrows());
+    let mut ws = Workspace::new(&real.model, &real.pres, k);
+    condense(
+        &real.model,
+        q,
+        broken,
+        &real.pres,
+        real.a_p.as_ref(),
+        real.constraints.as_ref().map(|(c, b)| (c.as_ref(), b.as_ref())),
+        &real.stress_dofs,
+        real.a_s.as_ref(),
+        &mut ws,
+    )
+}
+
+/// Whether any bond-free candidate pair overlaps at `q`.
+fn loose_contact(real: &Realization, q: &[f64]) -> bool {
+    let model = &real.model;
+    let mut a = [Vec2::zeros(); MAX_VERTICES];
+    let mut b = [Vec2::zeros(); MAX_VERTICES];
+    real.loose_pairs.iter().any(|&k| {
+        let p = model.contact_candidates()[k];
+        let na = model.placed_into(p.i, Vec2::new(q[3 * p.i], q[3 * p.i + 1]), q[3 * p.i + 2], &mut a);
+        let nb = model.placed_into(p.j, Vec2::new(q[3 * p.j], q[3 * p.j + 1]), q[3 * p.j + 2], &mut b);
+        overlap(&a[..na], &b[..nb]).is_some()
+    })
+}
+
+/// Splits `Σ` into the stress measures of the order.
+fn measures(order: Order, sigma: &[f64]) -> ([[f64; 2]; 2], [f64; 2], Option<[[[f64; 2]; 2]; 2]>) {
+    let t = [[sigma[0], sigma[1]], [sigma[2], sigma[3]]];
+    match order {
+        Order::Micropolar => (t, [sigma[5], sigma[6]], None),
+        Order::Gradient => {
+            let mut q = [[[0.0; 2]; 2]; 2];
+            for i in 0..2 {
+                let s = &sigma[4 + 3 * i..7 + 3 * i];
+                q[i][0][0] = 2.0 * s[0];
+                q[i][0][1] = s[1];
+                q[i][1][0] = s[1];
+                q[i][1][1] = 2.0 * s[2];
+            }
+            (t, [0.0; 2], Some(q))
+        }
+    }
+}
+
+/// The response of an intact RVE from its linear cache (module docs); writes `q = L g`.
+pub fn linear_response(
+    real: &Realization,
+    lin: &LinearCache,
+    rule: Option<&Breaking>,
+    g: &[f64],
+    q: &mut [f64],
+) -> Option<RveResponse> {
+    let m = real.order.m();
+    let g = &g[..m];
+    if let Some(rule) = rule {
+        for (k, map) in lin.bond_maps.iter().enumerate() {
+            let d: [f64; 3] =
+                std::array::from_fn(|r| (0..m).map(|c| map[r * m + c] * g[c]).sum::<f64>());
+            let l0 = real.model.bonds()[k].beam.length0();
+            let def = BeamDeformation {
+                length: l0 * (1.0 + d[0]),
+                eps: d[0],
+                theta_i: d[1],
+                theta_j: d[2],
+                chord_rotation: 0.0,
+            };
+            if rule.check(&def).broken {
+                return None;
+            }
+        }
+    }
+    for (d, qd) in q.iter_mut().enumerate() {
+        *qd = (0..m).map(|c| lin.l[(d, c)] * g[c]).sum();
+    }
+    if !real.loose_pairs.is_empty() && loose_contact(real, q) {
+        return None;
+    }
+    let sigma: Vec<f64> = (0..m)
+        .map(|i| (0..m).map(|j| lin.c[i * m + j] * g[j]).sum())
+        .collect();
+    let energy_density = 0.5 * sigma.iter().zip(g).map(|(s, x)| s * x).sum::<f64>();
+    let (t, mm, qq) = measures(real.order, &sigma);
+    Some(RveResponse {
+        order: real.order,
+        t,
+        m: mm,
+        q: qq,
+        tangent: lin.c.clone(),
+        sigma,
+        energy_density,
+        fluctuation_norm: real.fluctuation_norm(q, g),
+        events: Vec::new(),
+        broken_total: 0,
+        contacts: 0,
+        iterations: 0,
+        fallback: false,
+        regularized: false,
+        linear: true,
+    })
+}
+
+/// Collects the internal forces split by element kind.
+struct Split<'a> {
+    coh: &'a mut [f64],
+    con: &'a mut [f64],
+}
+
+impl Sink for Split<'_> {
+    fn element(
+        &mut self,
+        kind: ElementKind,
+        dofs: &[usize; 6],
+        r: &[f64; 6],
+        _k: Option<&Matrix6<f64>>,
+    ) {
+        let out = if kind.is_cohesive() {
+            &mut *self.coh
+        } else {
+            &mut *self.con
+        };
+        for a in 0..6 {
+            out[dofs[a]] += r[a];
+        }
+    }
+}
+
+/// The response of an equilibrated configuration: reactions, stresses, condensed tangent.
+pub fn full_response(
+    real: &Realization,
+    g: &[f64],
+    cfg: &Configuration,
+    rep: &EquilibriumReport,
+    events: Vec<BreakEvent>,
+    fallback: bool,
+) -> RveResponse {
+    let model = &real.model;
+    let n = model.n_dofs();
+    let m = real.order.m();
+    let mut coh = vec![0.0; n];
+    let mut con = vec![0.0; n];
+    let stats = model.assemble(
+        &cfg.q,
+        &cfg.broken,
+        false,
+        &mut Split {
+            coh: &mut coh,
+            con: &mut con,
+        },
+    );
+    let mut sigma = vec![0.0; m];
+    for (row, &d) in real.stress_dofs.iter().enumerate() {
+        for (i, s) in sigma.iter_mut().enumerate() {
+            *s += real.a_s[(row, i)] * (coh[d] + contact_row_scale(real, i) * con[d]);
+        }
+    }
+    for s in &mut sigma {
+        *s /= real.volume;
+    }
+    let (t, mm, q) = match real.order {
+        Order::Micropolar => {
+            let (t, mm) =
+                average::micropolar_stress(real, &coh, &con, real.contact_factor != 1.0);
+            (t, mm, None)
+        }
+        Order::Gradient => {
+            let total: Vec<f64> = coh.iter().zip(&con).map(|(a, b)| a + b).collect();
+            let (t, q) = average::gradient_stress(real, &total);
+            (t, [0.0; 2], Some(q))
+        }
+    };
+    let cond = condensation(real, &cfg.q, &cfg.broken);
+    RveResponse {
+        order: real.order,
+        sigma,
+        t,
+        m: mm,
+        q,
+        tangent: projected(real, &cond),
+        energy_density: stats.energy / real.volume,
+        fluctuation_norm: real.fluctuation_norm(&cfg.q, g),
+        events,
+        broken_total: cfg.n_broken(),
+        contacts: stats.contacts,
+        iterations: rep.iterations,
+        fallback,
+        regularized: rep.regularized || cond.regularized,
+        linear: false,
+    }
+}

@@ -1,0 +1,331 @@
+//! The schema of `kind = "fe2"` scenes: a micropolar macro specimen whose Gauss points are DEM
+//! RVEs (FE²).
+//!
+//! ```toml
+//! kind = "fe2"
+//! seed = 2004                      # the RVE realizations' generator seed
+//! problem = "biaxial"              # plane-strain compression between smooth platens
+//! [run]
+//! max_steps = 400                  # cap on load steps
+//! threads = 0
+//! [geometry]
+//! width = 4.0                      # cm
+//! height = 8.0
+//! [mesh]
+//! element = "Q4/Q4"                # a micropolar element (u/φ), see macro_fem::element
+//! nx = 6
+//! ny = 12
+//! [loading]
+//! top_displacement = 0.4           # top u_y = −λ · top_displacement (cm)
+//! confinement = 0.0                # side traction at λ = 1 (kN/cm², proportional to λ)
+//! [imperfection]                   # weaker RVEs in a disc: breaking thresholds × factor
+//! center = [0.0, 2.0]
+//! radius = 0.7
+//! factor = 0.7
+//! [rve]                            # the RVE, as in kind = "rve" scenes (scene::rve)
+//! ...
+//! [solver]
+//! method = "newton"                # "newton": displacement steps Δλ = 1/steps with staggered
+//!                                  #   bond breaking and macro re-equilibration (default);
+//!                                  # "arclength": bonds break inside the RVE evaluations
+//! steps = 20                       # newton: load steps to λ = 1
+//! max_break_rounds = 200           # newton: break passes per step before giving up
+//! initial_load_factor = 0.02       # arclength: first arc as a fraction of λ = 1
+//! stop_fraction = 0.6              # stop below this fraction of the peak force
+//! max_load_factor = 2.0            # stop at this λ
+//! max_iterations = 25
+//! tol_residual = 1e-8
+//! tol_increment = 1e-6
+//! max_cutbacks = 10
+//! [output]
+//! vtk = true
+//! vtk_every = 1
+//! snapshots = [[2.0, 4.0]]         # RVEs of the Gauss points nearest these points
+//! snapshot_every = 5
+//! ```
+//!
+//! Units: kN, cm; unit thickness.
+
+use super::rve::RveSection;
+use super::{RunSection, Validate, Validator};
+use serde::Deserialize;
+
+/// A `kind = "fe2"` scene.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fe2Scene {
+    pub kind: String,
+    pub seed: u64,
+    #[serde(default = "biaxial")]
+    pub problem: String,
+    pub run: RunSection,
+    pub geometry: Geometry,
+    pub mesh: MeshSection,
+    pub loading: Loading,
+    pub imperfection: Option<Imperfection>,
+    pub rve: RveSection,
+    #[serde(default)]
+    pub solver: SolverSection,
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+fn biaxial() -> String {
+    "biaxial".into()
+}
+
+/// `[geometry]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    pub width: f64,
+    pub height: f64,
+}
+
+/// `[mesh]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSection {
+    pub element: String,
+    pub nx: usize,
+    pub ny: usize,
+}
+
+/// `[loading]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Loading {
+    pub top_displacement: f64,
+    #[serde(default)]
+    pub confinement: f64,
+}
+
+/// `[imperfection]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Imperfection {
+    pub center: [f64; 2],
+    pub radius: f64,
+    pub factor: f64,
+}
+
+/// `[solver]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSection {
+    #[serde(default = "newton")]
+    pub method: String,
+    #[serde(default = "steps")]
+    pub steps: usize,
+    #[serde(default = "initial_lf")]
+    pub initial_load_factor: f64,
+    #[serde(default = "stop_fraction")]
+    pub stop_fraction: f64,
+    #[serde(default = "max_lf")]
+    pub max_load_factor: f64,
+    #[serde(default = "max_it")]
+    pub max_iterations: usize,
+    #[serde(default = "tol_r")]
+    pub tol_residual: f64,
+    #[serde(default = "tol_u")]
+    pub tol_increment: f64,
+    #[serde(default = "cutbacks")]
+    pub max_cutbacks: usize,
+    #[serde(default = "rounds")]
+    pub max_break_rounds: usize,
+}
+
+fn newton() -> String {
+    "newton".into()
+}
+fn steps() -> usize {
+    20
+}
+fn initial_lf() -> f64 {
+    0.02
+}
+fn stop_fraction() -> f64 {
+    0.6
+}
+fn max_lf() -> f64 {
+    2.0
+}
+fn max_it() -> usize {
+    25
+}
+fn tol_r() -> f64 {
+    1e-8
+}
+fn tol_u() -> f64 {
+    1e-6
+}
+fn cutbacks() -> usize {
+    10
+}
+fn rounds() -> usize {
+    200
+}
+
+impl Default for SolverSection {
+    fn default() -> Self {
+        SolverSection {
+            method: newton(),
+            steps: steps(),
+            initial_load_factor: initial_lf(),
+            stop_fraction: stop_fraction(),
+            max_load_factor: max_lf(),
+            max_iterations: max_it(),
+            tol_residual: tol_r(),
+            tol_increment: tol_u(),
+            max_cutbacks: cutbacks(),
+            max_break_rounds: rounds(),
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    #[serde(default = "yes")]
+    pub vtk: bool,
+    #[serde(default = "one")]
+    pub vtk_every: usize,
+    #[serde(default)]
+    pub snapshots: Vec<[f64; 2]>,
+    #[serde(default = "five")]
+    pub snapshot_every: usize,
+}
+
+fn yes() -> bool {
+    true
+}
+fn one() -> usize {
+    1
+}
+fn five() -> usize {
+    5
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            vtk: true,
+            vtk_every: 1,
+            snapshots: Vec::new(),
+            snapshot_every: 5,
+        }
+    }
+}
+
+impl Validate for Fe2Scene {
+    fn validate(&self, v: &mut Validator) {
+        self.run.validate(v);
+        v.check(
+            self.problem == "biaxial",
+            "problem",
+            format!("must be \"biaxial\" (got \"{}\")", self.problem),
+        );
+        v.positive("geometry.width", self.geometry.width);
+        v.positive("geometry.height", self.geometry.height);
+        match macro_fem::element::ElementType::parse(&self.mesh.element) {
+            None => v.fail(
+                "mesh.element",
+                format!(
+                    "unknown element \"{}\": use a micropolar element such as Q4/Q4, Q9/Q4, T6/T3",
+                    self.mesh.element
+                ),
+            ),
+            Some(et) => v.check(
+                et.phi.is_some(),
+                "mesh.element",
+                format!(
+                    "\"{}\" is a classical element, but the RVEs are micropolar (they return T, M and need u and φ): use a micropolar element such as Q4/Q4 or Q9/Q4",
+                    self.mesh.element
+                ),
+            ),
+        }
+        for (k, n) in [("mesh.nx", self.mesh.nx), ("mesh.ny", self.mesh.ny)] {
+            v.check(
+                (1..=10_000).contains(&n),
+                k,
+                format!("must be in 1..=10000 (got {n})"),
+            );
+        }
+        v.check(
+            self.loading.top_displacement.is_finite() && self.loading.top_displacement > 0.0,
+            "loading.top_displacement",
+            format!(
+                "must be a finite compression > 0 (cm) (got {})",
+                self.loading.top_displacement
+            ),
+        );
+        v.non_negative("loading.confinement", self.loading.confinement);
+        if let Some(imp) = &self.imperfection {
+            v.finite("imperfection.center", imp.center[0]);
+            v.finite("imperfection.center", imp.center[1]);
+            v.positive("imperfection.radius", imp.radius);
+            v.check(
+                imp.factor.is_finite() && imp.factor > 0.0 && imp.factor <= 1.0,
+                "imperfection.factor",
+                format!("must lie in (0, 1] (got {})", imp.factor),
+            );
+        }
+        self.rve.validate(v);
+        v.check(
+            self.rve.order == "micropolar",
+            "rve.order",
+            format!(
+                "the macro formulation is micropolar, so the RVEs must be too (got \"{}\"); the second-gradient macro formulation is not available in this build",
+                self.rve.order
+            ),
+        );
+        let s = &self.solver;
+        v.check(
+            s.method == "arclength" || s.method == "newton",
+            "solver.method",
+            format!("must be \"arclength\" or \"newton\" (got \"{}\")", s.method),
+        );
+        v.check(s.steps >= 1, "solver.steps", "must be ≥ 1");
+        v.check(
+            s.max_break_rounds >= 1,
+            "solver.max_break_rounds",
+            "must be ≥ 1",
+        );
+        v.check(
+            s.initial_load_factor > 0.0 && s.initial_load_factor <= 1.0,
+            "solver.initial_load_factor",
+            format!("must lie in (0, 1] (got {})", s.initial_load_factor),
+        );
+        v.in_half_open("solver.stop_fraction", s.stop_fraction, 0.0, 1.0);
+        v.positive("solver.max_load_factor", s.max_load_factor);
+        v.check(s.max_iterations >= 1, "solver.max_iterations", "must be ≥ 1");
+        for (k, x) in [
+            ("solver.tol_residual", s.tol_residual),
+            ("solver.tol_increment", s.tol_increment),
+        ] {
+            v.check(
+                x > 0.0 && x < 1.0,
+                k,
+                format!("must lie in (0, 1) (got {x})"),
+            );
+        }
+        v.check(
+            self.output.vtk_every >= 1,
+            "output.vtk_every",
+            "must be ≥ 1",
+        );
+        v.check(
+            self.output.snapshot_every >= 1,
+            "output.snapshot_every",
+            "must be ≥ 1",
+        );
+        for p in &self.output.snapshots {
+            v.check(
+                p[0].is_finite() && p[1].is_finite(),
+                "output.snapshots",
+                "every point must be finite",
+            );
+        }
+    }
+}

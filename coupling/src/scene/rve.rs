@@ -1,0 +1,391 @@
+//! The schema of `kind = "rve"` scenes (one RVE probed by `fedem rve`) and of the `[rve]` table
+//! that `kind = "fe2"` scenes share.
+//!
+//! ```toml
+//! kind = "rve"
+//! seed = 7                        # the realization's generator seed
+//! [run]
+//! max_steps = 1                   # (every scene has it; a probe is one solve)
+//! [rve]
+//! size = 7                        # RVE_k: about k particles across (sect. 8.4.1)
+//! spacing = 1.0                   # lattice spacing d (cm)
+//! irregularity = 1.0              # lattice irregularity a ∈ [0, 1] (sect. 3.2)
+//! cohesion = "beam"               # "beam" | "none" (granular)
+//! kinematics = "linear"           # "linear" (small-displacement beams) | "corotational"
+//! order = "micropolar"            # "micropolar" | "gradient"
+//! boundary = "affine"             # "affine" (w̃ = 0 on ∂R) | "minimal" (∮ w̃ ⊗ n = 0, (9.21))
+//! adjust_volume = true            # contact stress adjusted by ∂R₁/∂R₂ (8.37)
+//! solver = "implicit"             # "implicit" (Newton) | "relax" (dynamic relaxation)
+//! fallback = true                 # relax when Newton stalls
+//! realization = "shared"          # fe2: "shared" | "per_point" (seeded by the point index)
+//! [rve.beam]
+//! E = 1000.0                      # E_b (kN/cm²)
+//! nu = 0.2                        # beam Poisson ratio, G_b = E_b/(2(1+ν_b))
+//! shear_correction = 0.8333333    # κ_s
+//! eps_max = 0.03                  # breaking rule (4.3)
+//! phi_max_deg = 3.0
+//! breakable = true
+//! break_in_compression = false   # true: (4.3) without its ε ≥ 0 condition (an extension)
+//! [rve.contact]
+//! E_p = 100.0                     # kN/cm²; 0 switches contacts off
+//! [rve.newton]
+//! tol = 1e-10                     # max |r_f| ≤ tol · mean element force
+//! max_iterations = 30
+//! line_search = true
+//! max_events = 10000              # bond failures per solve before "avalanche"
+//! [rve.relax]
+//! tol = 1e-9
+//! max_steps = 2000000
+//! ```
+//!
+//! Units: kN, cm; unit thickness.
+
+use super::{RunSection, Validate, Validator};
+use crate::rve::{Boundary, Cohesion, Order, RveSpec, SolverKind, SolverSpec};
+use micro_dem::bond::beam::{BeamMaterial, BreakingRule};
+use micro_dem::statics::{BondKinematics, Breaking, NewtonOptions, RelaxOptions};
+use serde::Deserialize;
+
+/// A `kind = "rve"` scene.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RveScene {
+    pub kind: String,
+    pub seed: u64,
+    pub run: RunSection,
+    pub rve: RveSection,
+}
+
+impl Validate for RveScene {
+    fn validate(&self, v: &mut Validator) {
+        self.run.validate(v);
+        self.rve.validate(v);
+        v.check(
+            self.rve.realization.is_none(),
+            "rve.realization",
+            "only used by kind = \"fe2\" scenes (a probe has one realization: `seed`)",
+        );
+    }
+}
+
+/// `[rve]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RveSection {
+    pub size: u32,
+    pub spacing: f64,
+    #[serde(default = "one")]
+    pub irregularity: f64,
+    #[serde(default = "beam")]
+    pub cohesion: String,
+    #[serde(default = "linear")]
+    pub kinematics: String,
+    #[serde(default = "micropolar")]
+    pub order: String,
+    #[serde(default = "affine")]
+    pub boundary: String,
+    #[serde(default = "yes")]
+    pub adjust_volume: bool,
+    #[serde(default = "implicit")]
+    pub solver: String,
+    #[serde(default = "yes")]
+    pub fallback: bool,
+    pub realization: Option<String>,
+    pub beam: Option<BeamSection>,
+    #[serde(default)]
+    pub contact: ContactSection,
+    #[serde(default)]
+    pub newton: NewtonSection,
+    #[serde(default)]
+    pub relax: RelaxSection,
+}
+
+/// `[rve.beam]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamSection {
+    #[serde(rename = "E")]
+    pub e: f64,
+    #[serde(default = "beam_nu")]
+    pub nu: f64,
+    #[serde(default = "shear_corr")]
+    pub shear_correction: f64,
+    #[serde(default = "eps_max")]
+    pub eps_max: f64,
+    #[serde(default = "phi_max")]
+    pub phi_max_deg: f64,
+    #[serde(default = "yes")]
+    pub breakable: bool,
+    #[serde(default)]
+    pub break_in_compression: bool,
+}
+
+/// `[rve.contact]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    #[serde(rename = "E_p", default = "e_p")]
+    pub e_p: f64,
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        ContactSection { e_p: e_p() }
+    }
+}
+
+/// `[rve.newton]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NewtonSection {
+    #[serde(default = "newton_tol")]
+    pub tol: f64,
+    #[serde(default = "newton_it")]
+    pub max_iterations: usize,
+    #[serde(default = "yes")]
+    pub line_search: bool,
+    #[serde(default = "max_events")]
+    pub max_events: usize,
+}
+
+impl Default for NewtonSection {
+    fn default() -> Self {
+        NewtonSection {
+            tol: newton_tol(),
+            max_iterations: newton_it(),
+            line_search: true,
+            max_events: max_events(),
+        }
+    }
+}
+
+/// `[rve.relax]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RelaxSection {
+    #[serde(default = "relax_tol")]
+    pub tol: f64,
+    #[serde(default = "relax_steps")]
+    pub max_steps: usize,
+}
+
+impl Default for RelaxSection {
+    fn default() -> Self {
+        RelaxSection {
+            tol: relax_tol(),
+            max_steps: relax_steps(),
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn yes() -> bool {
+    true
+}
+fn beam() -> String {
+    "beam".into()
+}
+fn linear() -> String {
+    "linear".into()
+}
+fn affine() -> String {
+    "affine".into()
+}
+fn micropolar() -> String {
+    "micropolar".into()
+}
+fn implicit() -> String {
+    "implicit".into()
+}
+fn beam_nu() -> f64 {
+    BeamMaterial::DEFAULT_POISSON
+}
+fn shear_corr() -> f64 {
+    BeamMaterial::DEFAULT_SHEAR_CORRECTION
+}
+fn eps_max() -> f64 {
+    0.03
+}
+fn phi_max() -> f64 {
+    3.0
+}
+fn e_p() -> f64 {
+    100.0
+}
+fn newton_tol() -> f64 {
+    NewtonOptions::default().tol
+}
+fn newton_it() -> usize {
+    NewtonOptions::default().max_iterations
+}
+fn max_events() -> usize {
+    NewtonOptions::default().max_events
+}
+fn relax_tol() -> f64 {
+    RelaxOptions::default().tol
+}
+fn relax_steps() -> usize {
+    RelaxOptions::default().max_steps
+}
+
+impl RveSection {
+    /// Checks the table (keys reported as `rve.…`).
+    pub fn validate(&self, v: &mut Validator) {
+        v.check(
+            (3..=61).contains(&self.size),
+            "rve.size",
+            format!(
+                "must be an RVE_k size with 3 ≤ k ≤ 61 (got {}); RVE_3 is the smallest with a boundary polygon",
+                self.size
+            ),
+        );
+        v.positive("rve.spacing", self.spacing);
+        v.in_closed("rve.irregularity", self.irregularity, 0.0, 1.0);
+        v.check(
+            ["beam", "none"].contains(&self.cohesion.as_str()),
+            "rve.cohesion",
+            format!("must be \"beam\" or \"none\" (got \"{}\")", self.cohesion),
+        );
+        v.check(
+            ["linear", "corotational"].contains(&self.kinematics.as_str()),
+            "rve.kinematics",
+            format!(
+                "must be \"linear\" or \"corotational\" (got \"{}\")",
+                self.kinematics
+            ),
+        );
+        v.check(
+            ["micropolar", "gradient"].contains(&self.order.as_str()),
+            "rve.order",
+            format!(
+                "must be \"micropolar\" or \"gradient\" (got \"{}\")",
+                self.order
+            ),
+        );
+        v.check(
+            ["affine", "minimal"].contains(&self.boundary.as_str()),
+            "rve.boundary",
+            format!(
+                "must be \"affine\" or \"minimal\" (got \"{}\")",
+                self.boundary
+            ),
+        );
+        v.check(
+            !(self.boundary == "minimal" && self.order == "gradient"),
+            "rve.boundary",
+            "minimal boundary conditions are implemented for the micropolar order only",
+        );
+        v.check(
+            ["implicit", "relax"].contains(&self.solver.as_str()),
+            "rve.solver",
+            format!("must be \"implicit\" or \"relax\" (got \"{}\")", self.solver),
+        );
+        if let Some(r) = &self.realization {
+            v.check(
+                r == "shared" || r == "per_point",
+                "rve.realization",
+                format!("must be \"shared\" or \"per_point\" (got \"{r}\")"),
+            );
+        }
+        match (&self.beam, self.cohesion.as_str()) {
+            (Some(b), "beam") => {
+                v.positive("rve.beam.E", b.e);
+                v.check(
+                    b.nu.is_finite() && b.nu > -1.0 && b.nu < 0.5,
+                    "rve.beam.nu",
+                    format!("must lie in (−1, 0.5) (got {})", b.nu),
+                );
+                v.positive("rve.beam.shear_correction", b.shear_correction);
+                v.positive("rve.beam.eps_max", b.eps_max);
+                v.positive("rve.beam.phi_max_deg", b.phi_max_deg);
+            }
+            (None, "beam") => v.fail("rve.beam", "cohesion = \"beam\" needs a [rve.beam] table"),
+            (Some(_), _) => v.fail("rve.beam", "only used with cohesion = \"beam\""),
+            _ => {}
+        }
+        v.non_negative("rve.contact.E_p", self.contact.e_p);
+        if self.cohesion == "none" {
+            v.check(
+                self.contact.e_p > 0.0,
+                "rve.contact.E_p",
+                "a granular RVE (cohesion = \"none\") needs contacts: E_p > 0",
+            );
+        }
+        v.check(
+            self.newton.tol > 0.0 && self.newton.tol < 1e-2,
+            "rve.newton.tol",
+            format!("must lie in (0, 0.01) (got {})", self.newton.tol),
+        );
+        v.check(
+            self.newton.max_iterations >= 1,
+            "rve.newton.max_iterations",
+            "must be ≥ 1",
+        );
+        v.check(
+            self.relax.tol > 0.0 && self.relax.tol < 1e-2,
+            "rve.relax.tol",
+            format!("must lie in (0, 0.01) (got {})", self.relax.tol),
+        );
+        v.check(self.relax.max_steps >= 1, "rve.relax.max_steps", "must be ≥ 1");
+    }
+
+    /// The RVE definition (the table must have validated).
+    pub fn spec(&self) -> RveSpec {
+        let cohesion = match &self.beam {
+            Some(b) if self.cohesion == "beam" => Cohesion::Beam {
+                material: BeamMaterial {
+                    shear_correction: b.shear_correction,
+                    ..BeamMaterial::with_poisson(b.e, b.nu)
+                },
+                breaking: b.breakable.then(|| Breaking {
+                    rule: BreakingRule::from_degrees(b.eps_max, b.phi_max_deg),
+                    in_compression: b.break_in_compression,
+                }),
+            },
+            _ => Cohesion::None,
+        };
+        RveSpec {
+            size: self.size,
+            spacing: self.spacing,
+            irregularity: self.irregularity,
+            cohesion,
+            contact_stiffness: (self.contact.e_p > 0.0).then_some(self.contact.e_p),
+            kinematics: if self.kinematics == "corotational" {
+                BondKinematics::Corotational
+            } else {
+                BondKinematics::Linear
+            },
+            order: if self.order == "gradient" {
+                Order::Gradient
+            } else {
+                Order::Micropolar
+            },
+            boundary: if self.boundary == "minimal" {
+                Boundary::Minimal
+            } else {
+                Boundary::Affine
+            },
+            adjust_volume: self.adjust_volume,
+            solver: SolverSpec {
+                kind: if self.solver == "relax" {
+                    SolverKind::Relax
+                } else {
+                    SolverKind::Implicit
+                },
+                newton: NewtonOptions {
+                    tol: self.newton.tol,
+                    max_iterations: self.newton.max_iterations,
+                    line_search: self.newton.line_search,
+                    max_events: self.newton.max_events,
+                },
+                relax: RelaxOptions {
+                    tol: self.relax.tol,
+                    max_steps: self.relax.max_steps,
+                },
+                fallback: self.fallback,
+            },
+        }
+    }
+}

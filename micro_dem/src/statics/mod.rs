@@ -1,0 +1,38 @@
+//! Quasi-static equilibrium of a particle assembly with prescribed particles: the force model
+//! of an RVE (beams and contacts on a set of rigid polygons), its Newton solver with bond
+//! breaking one event at a time, dynamic relaxation on the same forces, and the stiffness
+//! condensed onto the prescribed particles.
+//!
+//! This is pure micro physics (no FE notion): the FE² coupling prescribes the boundary
+//! particles of an RVE from the macro kinematics and reads back the reactions and the
+//! condensed stiffness; a DEM homogenization can equilibrate any bonded sample the same way.
+//!
+//! * [`model`]: the force model — particles, beams (geometrically linear or co-rotational),
+//!   quasi-static contacts — evaluated element by element into a [`model::Sink`];
+//! * [`newton`]: Newton's method on the free DOFs with line search, the breaking loop
+//!   (the most critical bond with `p > 1` first, re-equilibrate, repeat) and the condensation
+//!   `K_bb − K_bf K_ff⁻¹ K_fb` projected onto a boundary map;
+//! * [`relax`]: dynamic relaxation (damped leapfrog with fictitious masses) on the same model,
+//!   the robust reference.
+//!
+//! # DOFs
+//! `q = [u_1, u_2, φ]` per particle, interleaved (`q[3p + c]`): the displacement of the centre
+//! from its reference position and the rotation from the reference orientation. Internal
+//! forces are `r = ∂U/∂q` for the conservative parts (beams), and in general `r = −Σ F` with
+//! `F` the interaction forces and moments on a particle; equilibrium of a free DOF is `r = 0`
+//! and the reaction that holds a prescribed DOF (the load from outside) is `r` there.
+
+pub mod model;
+pub mod newton;
+pub mod relax;
+
+pub use model::{
+    BondKinematics, Breaking, ElementKind, ModelError, Sink, StaticBond, StaticModel, StaticsParams,
+};
+pub use newton::{
+    BreakEvent, Condensed, Constraint, EquilibriumReport, NewtonOptions, Prescribed, StaticsError,
+    Workspace,
+};
+pub use relax::{RelaxOptions, relax};
+pub use newton::{break_one_at_a_time, condense, equilibrate, internal_forces};
+pub use model::{AssemblyStats, ContactCandidate};

@@ -1,0 +1,640 @@
+//! The quasi-static force model of a particle assembly: rigid convex polygons, beam bonds
+//! (seed ch. 4) and contacts (sect. 3.4.1) in their quasi-static limit.
+//!
+//! # Beams: geometrically linear (default) or co-rotational
+//! * [`BondKinematics::Linear`]: the small-displacement beam, `r = K₀ q_e` with `K₀` the
+//!   co-rotational beam's tangent at the reference configuration
+//!   ([`crate::bond::beam::Beam::tangent`]: there the axial force and end moments vanish, so it
+//!   is the material part `Bᵀ D B` only — the classical Timoshenko stiffness (4.1)). The
+//!   deformations of the breaking rule (4.3) are linearized the same way:
+//!   `ε = e₀·(u_j − u_i)/l₀`, chord rotation `α = n₀·(u_j − u_i)/l₀`, `θ_i = φ_i − α`,
+//!   `θ_j = φ_j − α`. The response is exactly linear in `q`, and `K₀` annihilates the
+//!   infinitesimal rigid motions (`u = c + θ e₃ × X`, `φ = θ`). This is the kinematics of a
+//!   small-strain macro theory: an FE² RVE built on it is an exactly linear material until a
+//!   bond breaks or a contact closes.
+//! * [`BondKinematics::Corotational`]: the co-rotational Timoshenko beam of
+//!   [`crate::bond::beam`] with its consistent tangent (exact for finite rotations).
+//!
+//! # Contacts
+//! The contact law (3.1)–(3.3) at rest: the normal force `f_n = E_p A_p / d^c` of the exact
+//! overlap of the two polygons placed at `X + u` with rotation `φ`, acting at the midpoint of
+//! the shear line. The seed's tangential force is viscous, `f_t = −min(m γ_t |v_t|, μ|f_n|)
+//! sign v_t`, and its damping of `f_n` is viscous too: both vanish at rest, so the quasi-static
+//! contact is frictionless and elastic (what the DEM of ch. 3 relaxes to). A contact acts
+//! between every candidate pair that is not bonded or whose bond is broken (sect. 4.4: "after
+//! which the pair interacts by contact"). Candidates are the pairs whose reference polygons
+//! are closer than [`CONTACT_GAP`] mean diameters (the Voronoi neighbours and the
+//! corner-touching cells): an RVE under small strain never brings farther particles together.
+//!
+//! The contact tangent is the central difference of the pair's exact 6-DOF force vector
+//! (step [`FD_STEP`] of the pair's diameter, resp. radians): the overlap's shear line moves
+//! with the crossing edges, whose analytic derivative is not available; the element-level
+//! difference is accurate to about 1e-9 relative (round-off of the overlap area over the
+//! step), far below the tolerances the condensed tangent is checked against.
+
+use crate::bond::InvalidParams;
+use crate::bond::beam::{Beam, BeamDeformation, BeamEnds, BeamMaterial, BreakCheck, BreakingRule};
+use crate::contact::law::{Body, ContactLaw};
+use crate::geometry::{MAX_VERTICES, Polygon, Vec2, overlap};
+use nalgebra::{Matrix6, SMatrix};
+
+/// The breaking rule (4.3) of the beams: `p = (ε/ε_max)² + max(|θ_i|, |θ_j|)/φ_max > 1` and —
+/// as the seed has it (sect. 4.4: "a breaking situation is attained solely in the case of
+/// elongation") — `ε ≥ 0`. With `in_compression` the elongation condition is dropped: a beam
+/// bent beyond the limit breaks in compression too (an extension, off by default; module docs
+/// of `coupling::rve` say when it matters).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Breaking {
+    pub rule: BreakingRule,
+    pub in_compression: bool,
+}
+
+impl Breaking {
+    /// The seed's rule (4.3).
+    pub fn seed_rule(rule: BreakingRule) -> Self {
+        Breaking {
+            rule,
+            in_compression: false,
+        }
+    }
+
+    /// Evaluates the rule for the deformation `d`.
+    #[inline]
+    pub fn check(&self, d: &BeamDeformation) -> BreakCheck {
+        let c = self.rule.check(d);
+        BreakCheck {
+            p: c.p,
+            broken: c.p > 1.0 && (self.in_compression || d.eps >= 0.0),
+        }
+    }
+
+    /// Both thresholds scaled by `f` (a weaker or stronger material point).
+    pub fn scaled(&self, f: f64) -> Self {
+        Breaking {
+            rule: BreakingRule {
+                eps_max: self.rule.eps_max * f,
+                phi_max: self.rule.phi_max * f,
+            },
+            in_compression: self.in_compression,
+        }
+    }
+}
+
+/// Contact candidates: reference polygons closer than this many mean diameters.
+pub const CONTACT_GAP: f64 = 0.05;
+/// Relative step of the contact tangent's central differences.
+pub const FD_STEP: f64 = 1e-7;
+
+/// How the beams deform (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BondKinematics {
+    /// Small-displacement beams, `r = K₀ q` (default).
+    Linear,
+    /// Co-rotational beams.
+    Corotational,
+}
+
+/// The physics of a model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticsParams {
+    /// Beam material; `None` for a granular (non-cohesive) sample.
+    pub beam: Option<BeamMaterial>,
+    /// Contact stiffness `E_p` (kN/cm²); `None` switches contacts off.
+    pub contact_stiffness: Option<f64>,
+    pub kinematics: BondKinematics,
+}
+
+/// One beam bond of the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticBond {
+    pub i: usize,
+    pub j: usize,
+    pub beam: Beam,
+    /// Reference centres.
+    pub x_i0: Vec2,
+    pub x_j0: Vec2,
+    /// Tangent at the reference configuration (module docs).
+    k0: Matrix6<f64>,
+    /// Linearized `(ε, θ_i, θ_j) = B₀ q_e`.
+    b0: SMatrix<f64, 3, 6>,
+}
+
+impl StaticBond {
+    /// The small-displacement stiffness `K₀` (6×6, DOFs `[u_i, φ_i, u_j, φ_j]`).
+    pub fn k0(&self) -> &Matrix6<f64> {
+        &self.k0
+    }
+
+    /// The linearized deformation map `B₀` (rows ε, θ_i, θ_j).
+    pub fn b0(&self) -> &SMatrix<f64, 3, 6> {
+        &self.b0
+    }
+}
+
+/// A pair that may touch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactCandidate {
+    pub i: usize,
+    pub j: usize,
+    /// The bond between them, if any (the contact is active only once it is broken).
+    pub bond: Option<usize>,
+}
+
+/// What an element of the assembly is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElementKind {
+    /// Beam `k` (cohesive).
+    Beam(usize),
+    /// Contact candidate `k` (in contact).
+    Contact(usize),
+}
+
+impl ElementKind {
+    pub fn is_cohesive(self) -> bool {
+        matches!(self, ElementKind::Beam(_))
+    }
+}
+
+/// Receives every active element: its six DOFs `[3i, 3i+1, 3i+2, 3j, 3j+1, 3j+2]`, its
+/// internal force vector `r_e` and (if requested) its tangent `∂r_e/∂q_e`.
+pub trait Sink {
+    fn element(
+        &mut self,
+        kind: ElementKind,
+        dofs: &[usize; 6],
+        r: &[f64; 6],
+        k: Option<&Matrix6<f64>>,
+    );
+}
+
+/// Totals of one assembly.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AssemblyStats {
+    /// Stored energy: beams exactly, contacts `½ f_n A_p / L` (the energy of a straight-edge
+    /// contact of length `L`, where `A_p = δ L`).
+    pub energy: f64,
+    /// Contacts in action.
+    pub contacts: usize,
+    /// `Σ |F|` over the active elements (beam end force, contact normal force).
+    pub force_sum: f64,
+    /// Active elements.
+    pub elements: usize,
+}
+
+impl AssemblyStats {
+    /// Mean interaction force (0 if nothing acts).
+    pub fn mean_force(&self) -> f64 {
+        if self.elements == 0 {
+            0.0
+        } else {
+            self.force_sum / self.elements as f64
+        }
+    }
+}
+
+/// Bad model input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    #[error("bond {index} ({i}, {j}): particle index out of range (0..{n})")]
+    Index {
+        index: usize,
+        i: usize,
+        j: usize,
+        n: usize,
+    },
+    #[error("bond {index} ({i}, {j}): {source}")]
+    Beam {
+        index: usize,
+        i: usize,
+        j: usize,
+        source: InvalidParams,
+    },
+    #[error("bonds are given but the model has no beam material")]
+    NoBeamMaterial,
+    #[error("contact stiffness E_p = {0} must be finite and > 0")]
+    ContactStiffness(f64),
+    #[error("the model has no particles")]
+    Empty,
+}
+
+/// Rigid polygons with beams and contacts (module docs).
+#[derive(Debug, Clone)]
+pub struct StaticModel {
+    x0: Vec<Vec2>,
+    /// Body-frame vertices about the centroid, `stride` per particle.
+    local: Vec<Vec2>,
+    nv: Vec<u8>,
+    stride: usize,
+    /// Circumradius about the centroid.
+    radius: Vec<f64>,
+    /// Equivalent diameter `2√(A/π)`.
+    d: Vec<f64>,
+    area: Vec<f64>,
+    bonds: Vec<StaticBond>,
+    pairs: Vec<ContactCandidate>,
+    law: Option<ContactLaw>,
+    params: StaticsParams,
+    length_scale: f64,
+}
+
+#[inline]
+fn rot(s: f64, c: f64, v: &Vec2) -> Vec2 {
+    Vec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
+impl StaticModel {
+    /// The model of `polygons` (their current placement is the reference, rotation 0) with a
+    /// beam on every `(i, j, h_b)` of `bonds` (`h_b` the shared edge length).
+    pub fn new(
+        polygons: &[Polygon],
+        bonds: &[(usize, usize, f64)],
+        params: StaticsParams,
+    ) -> Result<Self, ModelError> {
+        let n = polygons.len();
+        if n == 0 {
+            return Err(ModelError::Empty);
+        }
+        let stride = polygons
+            .iter()
+            .map(|p| p.vertices().len())
+            .max()
+            .unwrap_or(3);
+        let mut local = vec![Vec2::zeros(); n * stride];
+        let mut nv = Vec::with_capacity(n);
+        let mut x0 = Vec::with_capacity(n);
+        let mut radius = Vec::with_capacity(n);
+        for (k, p) in polygons.iter().enumerate() {
+            let c = p.centroid();
+            for (dst, v) in local[k * stride..].iter_mut().zip(p.vertices()) {
+                *dst = v - c;
+            }
+            nv.push(p.vertices().len() as u8);
+            x0.push(c);
+            radius.push(p.circumradius(c));
+        }
+        let d: Vec<f64> = polygons.iter().map(|p| p.equivalent_diameter()).collect();
+        let area: Vec<f64> = polygons.iter().map(|p| p.area()).collect();
+        let length_scale = d.iter().sum::<f64>() / n as f64;
+        let law = match params.contact_stiffness {
+            None => None,
+            Some(e) if e.is_finite() && e > 0.0 => Some(ContactLaw {
+                e_p: e,
+                gamma_n: 0.0,
+                gamma_t: 0.0,
+                mu: 0.0,
+            }),
+            Some(e) => return Err(ModelError::ContactStiffness(e)),
+        };
+        let mut sb = Vec::with_capacity(bonds.len());
+        if !bonds.is_empty() && params.beam.is_none() {
+            return Err(ModelError::NoBeamMaterial);
+        }
+        for (index, &(i, j, h)) in bonds.iter().enumerate() {
+            if i >= n || j >= n || i == j {
+                return Err(ModelError::Index { index, i, j, n });
+            }
+            let mat = params.beam.expect("checked above");
+            let beam = Beam::new(&mat, x0[i], x0[j], h, 0.0, 0.0).map_err(|source| {
+                ModelError::Beam {
+                    index,
+                    i,
+                    j,
+                    source,
+                }
+            })?;
+            let ends = BeamEnds {
+                x_i: x0[i],
+                phi_i: 0.0,
+                x_j: x0[j],
+                phi_j: 0.0,
+            };
+            let k0 = beam.tangent(&ends);
+            let dx = x0[j] - x0[i];
+            let l0 = dx.norm();
+            let e = dx / l0;
+            let nn = Vec2::new(-e.y, e.x) / l0;
+            let el = e / l0;
+            let b0 = SMatrix::<f64, 3, 6>::from_row_slice(&[
+                -el.x, -el.y, 0.0, el.x, el.y, 0.0, //
+                nn.x, nn.y, 1.0, -nn.x, -nn.y, 0.0, //
+                nn.x, nn.y, 0.0, -nn.x, -nn.y, 1.0,
+            ]);
+            sb.push(StaticBond {
+                i,
+                j,
+                beam,
+                x_i0: x0[i],
+                x_j0: x0[j],
+                k0,
+                b0,
+            });
+        }
+        // Contact candidates: reference polygons within CONTACT_GAP mean diameters.
+        let mut pairs = Vec::new();
+        if law.is_some() {
+            let gap = CONTACT_GAP * length_scale;
+            let mut bond_of = std::collections::HashMap::new();
+            for (k, b) in sb.iter().enumerate() {
+                bond_of.insert((b.i.min(b.j), b.i.max(b.j)), k);
+            }
+            for i in 0..n {
+                for j in i + 1..n {
+                    if (x0[j] - x0[i]).norm() > radius[i] + radius[j] + gap {
+                        continue;
+                    }
+                    let near = polygon_distance(
+                        &local[i * stride..i * stride + nv[i] as usize],
+                        x0[i],
+                        &local[j * stride..j * stride + nv[j] as usize],
+                        x0[j],
+                    ) <= gap;
+                    if near {
+                        pairs.push(ContactCandidate {
+                            i,
+                            j,
+                            bond: bond_of.get(&(i, j)).copied(),
+                        });
+                    }
+                }
+            }
+        }
+        Ok(StaticModel {
+            x0,
+            local,
+            nv,
+            stride,
+            radius,
+            d,
+            area,
+            bonds: sb,
+            pairs,
+            law,
+            params,
+            length_scale,
+        })
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.x0.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x0.is_empty()
+    }
+
+    /// Number of DOFs (3 per particle).
+    pub fn n_dofs(&self) -> usize {
+        3 * self.x0.len()
+    }
+
+    pub fn params(&self) -> &StaticsParams {
+        &self.params
+    }
+
+    /// Reference centres.
+    pub fn centres(&self) -> &[Vec2] {
+        &self.x0
+    }
+
+    /// Particle areas.
+    pub fn areas(&self) -> &[f64] {
+        &self.area
+    }
+
+    /// Mean equivalent diameter (the length scale of moment residuals).
+    pub fn length_scale(&self) -> f64 {
+        self.length_scale
+    }
+
+    pub fn bonds(&self) -> &[StaticBond] {
+        &self.bonds
+    }
+
+    pub fn contact_candidates(&self) -> &[ContactCandidate] {
+        &self.pairs
+    }
+
+    /// Body-frame vertices of particle `k` (about its centroid, rotation 0).
+    pub fn local_vertices(&self, k: usize) -> &[Vec2] {
+        &self.local[k * self.stride..k * self.stride + self.nv[k] as usize]
+    }
+
+    /// Vertices of particle `k` at displacement `u` and rotation `phi`, into `out`.
+    pub fn placed_into(&self, k: usize, u: Vec2, phi: f64, out: &mut [Vec2]) -> usize {
+        let (s, c) = phi.sin_cos();
+        let x = self.x0[k] + u;
+        let lv = self.local_vertices(k);
+        for (o, v) in out.iter_mut().zip(lv) {
+            *o = x + rot(s, c, v);
+        }
+        lv.len()
+    }
+
+    /// The deformation of bond `b` at `q` (linearized for [`BondKinematics::Linear`]).
+    pub fn bond_deformation(&self, b: usize, q: &[f64]) -> BeamDeformation {
+        let bd = &self.bonds[b];
+        match self.params.kinematics {
+            BondKinematics::Linear => {
+                let qe = gather(q, bd.i, bd.j);
+                let d = bd.b0 * nalgebra::Vector6::from_row_slice(&qe);
+                let l0 = bd.beam.length0();
+                BeamDeformation {
+                    length: l0 * (1.0 + d[0]),
+                    eps: d[0],
+                    theta_i: d[1],
+                    theta_j: d[2],
+                    chord_rotation: q[3 * bd.i + 2] - d[1],
+                }
+            }
+            BondKinematics::Corotational => bd.beam.deformation(&self.ends(bd, q)),
+        }
+    }
+
+    /// The breaking measure (4.3) of bond `b` at `q` under `rule`.
+    pub fn breaking(&self, b: usize, q: &[f64], rule: &Breaking) -> BreakCheck {
+        rule.check(&self.bond_deformation(b, q))
+    }
+
+    fn ends(&self, b: &StaticBond, q: &[f64]) -> BeamEnds {
+        BeamEnds {
+            x_i: self.x0[b.i] + Vec2::new(q[3 * b.i], q[3 * b.i + 1]),
+            phi_i: q[3 * b.i + 2],
+            x_j: self.x0[b.j] + Vec2::new(q[3 * b.j], q[3 * b.j + 1]),
+            phi_j: q[3 * b.j + 2],
+        }
+    }
+
+    /// Evaluates every active element at `q` with the bonds `broken[k]` removed, handing each
+    /// to `sink` (with its tangent if `with_tangent`).
+    pub fn assemble(
+        &self,
+        q: &[f64],
+        broken: &[bool],
+        with_tangent: bool,
+        sink: &mut impl Sink,
+    ) -> AssemblyStats {
+        debug_assert_eq!(q.len(), self.n_dofs());
+        debug_assert_eq!(broken.len(), self.bonds.len());
+        let mut st = AssemblyStats::default();
+        for (k, b) in self.bonds.iter().enumerate() {
+            if broken[k] {
+                continue;
+            }
+            let dofs = dofs_of(b.i, b.j);
+            let (r, kk, energy) = match self.params.kinematics {
+                BondKinematics::Linear => {
+                    let qe = nalgebra::Vector6::from_row_slice(&gather(q, b.i, b.j));
+                    let r = b.k0 * qe;
+                    (r, b.k0, 0.5 * qe.dot(&r))
+                }
+                BondKinematics::Corotational => {
+                    let ends = self.ends(b, q);
+                    let resp = b.beam.response(&ends);
+                    let r = -resp.force_vector();
+                    let kk = if with_tangent {
+                        b.beam.tangent(&ends)
+                    } else {
+                        Matrix6::zeros()
+                    };
+                    (r, kk, resp.energy)
+                }
+            };
+            let ra: [f64; 6] = r.into();
+            st.energy += energy;
+            st.force_sum += (ra[0] * ra[0] + ra[1] * ra[1]).sqrt();
+            st.elements += 1;
+            sink.element(
+                ElementKind::Beam(k),
+                &dofs,
+                &ra,
+                with_tangent.then_some(&kk),
+            );
+        }
+        let Some(law) = self.law else {
+            return st;
+        };
+        for (k, p) in self.pairs.iter().enumerate() {
+            if let Some(b) = p.bond
+                && !broken[b]
+            {
+                continue;
+            }
+            let qe = gather(q, p.i, p.j);
+            let Some(c) = self.contact(&law, p, &qe) else {
+                continue;
+            };
+            st.energy += c.energy;
+            st.force_sum += c.f_n.abs();
+            st.elements += 1;
+            st.contacts += 1;
+            let dofs = dofs_of(p.i, p.j);
+            if with_tangent {
+                let kk = self.contact_tangent(&law, p, &qe);
+                sink.element(ElementKind::Contact(k), &dofs, &c.r, Some(&kk));
+            } else {
+                sink.element(ElementKind::Contact(k), &dofs, &c.r, None);
+            }
+        }
+        st
+    }
+
+    /// Internal forces of one contact for the pair DOFs `qe`, or `None` without overlap.
+    fn contact(&self, law: &ContactLaw, p: &ContactCandidate, qe: &[f64; 6]) -> Option<PairForce> {
+        let xi = self.x0[p.i] + Vec2::new(qe[0], qe[1]);
+        let xj = self.x0[p.j] + Vec2::new(qe[3], qe[4]);
+        if (xj - xi).norm() >= self.radius[p.i] + self.radius[p.j] {
+            return None;
+        }
+        let mut a = [Vec2::zeros(); MAX_VERTICES];
+        let mut b = [Vec2::zeros(); MAX_VERTICES];
+        let na = self.placed_into(p.i, Vec2::new(qe[0], qe[1]), qe[2], &mut a);
+        let nb = self.placed_into(p.j, Vec2::new(qe[3], qe[4]), qe[5], &mut b);
+        let ov = overlap(&a[..na], &b[..nb])?;
+        let body = |x: Vec2, d: f64| Body {
+            x,
+            v: Vec2::zeros(),
+            omega: 0.0,
+            mass: 1.0,
+            d,
+        };
+        let cf = law.force(&ov, &body(xi, self.d[p.i]), &body(xj, self.d[p.j]));
+        let f = cf.force_on_j;
+        let len = (ov.p2 - ov.p1).norm().max(1e-300);
+        // r = −(force and moment on the particle).
+        Some(PairForce {
+            r: [f.x, f.y, -cf.moment_on_i, -f.x, -f.y, -cf.moment_on_j],
+            f_n: cf.f_n,
+            energy: 0.5 * cf.f_n * ov.area / len,
+        })
+    }
+
+    /// Central-difference tangent of one contact (module docs).
+    fn contact_tangent(&self, law: &ContactLaw, p: &ContactCandidate, qe: &[f64; 6]) -> Matrix6<f64> {
+        let hx = FD_STEP * 0.5 * (self.d[p.i] + self.d[p.j]);
+        let mut k = Matrix6::zeros();
+        for c in 0..6 {
+            let h = if c % 3 == 2 { FD_STEP } else { hx };
+            let mut qp = *qe;
+            let mut qm = *qe;
+            qp[c] += h;
+            qm[c] -= h;
+            let rp = self.contact(law, p, &qp).map_or([0.0; 6], |x| x.r);
+            let rm = self.contact(law, p, &qm).map_or([0.0; 6], |x| x.r);
+            for r in 0..6 {
+                k[(r, c)] = (rp[r] - rm[r]) / (2.0 * h);
+            }
+        }
+        k
+    }
+}
+
+struct PairForce {
+    r: [f64; 6],
+    f_n: f64,
+    energy: f64,
+}
+
+#[inline]
+fn dofs_of(i: usize, j: usize) -> [usize; 6] {
+    [3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2]
+}
+
+#[inline]
+fn gather(q: &[f64], i: usize, j: usize) -> [f64; 6] {
+    [
+        q[3 * i],
+        q[3 * i + 1],
+        q[3 * i + 2],
+        q[3 * j],
+        q[3 * j + 1],
+        q[3 * j + 2],
+    ]
+}
+
+/// Distance between two convex polygons given by body-frame vertices and centres (0 when
+/// they touch or overlap): the smallest vertex-to-edge distance either way.
+fn polygon_distance(a: &[Vec2], ca: Vec2, b: &[Vec2], cb: Vec2) -> f64 {
+    let seg = |p: Vec2, s0: Vec2, s1: Vec2| {
+        let t = s1 - s0;
+        let l2 = t.norm_squared();
+        let u = if l2 > 0.0 {
+            ((p - s0).dot(&t) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p - (s0 + u * t)).norm()
+    };
+    let mut d = f64::INFINITY;
+    for (pv, pc, qv, qc) in [(a, ca, b, cb), (b, cb, a, ca)] {
+        for v in pv {
+            let p = pc + v;
+            for k in 0..qv.len() {
+                let s0 = qc + qv[k];
+                let s1 = qc + qv[(k + 1) % qv.len()];
+                d = d.min(seg(p, s0, s1));
+            }
+        }
+    }
+    d
+}

@@ -1,0 +1,871 @@
+//! Newton's method for the equilibrium of the free DOFs, the breaking loop, and the
+//! condensation of the stiffness onto the prescribed DOFs.
+//!
+//! # Newton
+//! `K_ff Δq_f = −r_f` with the dense tangent of [`StaticModel::assemble`] (RVEs of 20–400
+//! particles give at most a few hundred free DOFs: a dense partial-pivoting LU (faer, run
+//! sequentially so that the result does not depend on the thread count) beats a sparse one at
+//! these sizes), followed by a backtracking line search on the scaled residual 2-norm
+//! (moments divided by the mean particle diameter, so forces and moments weigh alike).
+//! Converged when `max |r_f| ≤ tol · F̄` (scaled the same way), `F̄` the mean force of the
+//! active elements.
+//!
+//! A singular `K_ff` (a particle that lost every bond and touches nothing; a mechanism) shows
+//! as a vanishing pivot; the step is then taken with `K_ff + μ I`, `μ` = [`REGULARIZATION`] of
+//! the largest diagonal entry. The equations solved are unchanged (the residual is the true
+//! one), only the step is damped; the free modes carry no force and stay where they are. Every
+//! step is also held within a trust region ([`MAX_STEP`]): a mechanism pushed by an unbalanced
+//! contact force moves step by step until a contact stops it.
+//!
+//! # Breaking one event at a time
+//! [`break_one_at_a_time`] equilibrates, evaluates the breaking measure (4.3) of every intact
+//! bond, removes the single most critical one with `p > 1` and `ε ≥ 0` (the lowest index on a
+//! tie), and re-equilibrates, until no bond is critical. The seed removes every critical beam
+//! after a time step; in a quasi-static solve that would break bonds that the redistribution
+//! after the first event unloads.
+//!
+//! # Linear constraints
+//! Besides prescribed (eliminated) DOFs, the free DOFs may be tied by linear constraints
+//! `C q = b` (e.g. the minimal kinematic boundary conditions of an RVE, where only boundary
+//! averages are prescribed). They enter by Lagrange multipliers: with `λ` the loads the
+//! constraints exert (`r = Cᵀλ` in equilibrium), Newton solves the saddle-point system
+//! `[K_ff  −C_fᵀ; C_f  0] [Δq_f; λ] = [−r_f; b − C q]` by the same dense LU, and the unbalanced
+//! force is `r_f − C_fᵀ λ` with the least-squares `λ` of the current state.
+//!
+//! # Condensation
+//! With the prescribed DOFs `q_p = A_p g` and the constraint right-hand side `b = B g` driven
+//! by a few generalized coordinates `g`, the equilibrium moves by `Y = ∂q/∂g`: `Y_p = A_p`,
+//! and `Y_f` solves `K_ff Y_f = −K_fp A_p` (plus the multiplier rows `C_f Y_f = B − C_p A_p`
+//! with constraints) — one factorization, `m` right-hand sides ([`condense`]). For the
+//! "stress DOFs" `s` (an RVE's boundary particles) with their map `A_s`, the stiffness seen by
+//! `g` is `Aᵀ_s ∂r_s/∂g = A_sᵀ (K Y)_s` — for purely prescribed boundaries exactly
+//! `A (K_bb − K_bf K_ff⁻¹ K_fb) A`. It is returned split into the cohesive and the contact
+//! elements' part, which a volume adjustment of the contact stress (8.37) needs.
+
+use super::model::{AssemblyStats, ElementKind, Sink, StaticModel};
+use super::model::Breaking;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::{factor, solve};
+use faer::perm::PermRef;
+use faer::{Mat, MatMut, MatRef, Par};
+use nalgebra::Matrix6;
+
+/// Relative diagonal shift of a singular tangent (module docs).
+pub const REGULARIZATION: f64 = 1e-10;
+/// A pivot below this fraction of the largest one marks the tangent singular.
+pub const SINGULAR_PIVOT: f64 = 1e-12;
+/// Trust region of one Newton step: translations at most this fraction of the mean particle
+/// diameter, rotations at most this many radians (a mechanism — a particle held by
+/// frictionless contacts only — otherwise takes an unbounded step).
+pub const MAX_STEP: f64 = 0.1;
+
+/// Which DOFs are prescribed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prescribed {
+    fixed: Vec<bool>,
+    /// Position of each DOF in `free` or in `fixed_dofs`.
+    index: Vec<usize>,
+    free: Vec<usize>,
+    fixed_dofs: Vec<usize>,
+}
+
+impl Prescribed {
+    /// From a per-DOF mask (`true` = prescribed).
+    pub fn from_mask(mask: Vec<bool>) -> Self {
+        let mut index = vec![0; mask.len()];
+        let mut free = Vec::new();
+        let mut fixed_dofs = Vec::new();
+        for (d, &f) in mask.iter().enumerate() {
+            if f {
+                index[d] = fixed_dofs.len();
+                fixed_dofs.push(d);
+            } else {
+                index[d] = free.len();
+                free.push(d);
+            }
+        }
+        Prescribed {
+            fixed: mask,
+            index,
+            free,
+            fixed_dofs,
+        }
+    }
+
+    /// All three DOFs of `particles` prescribed, in a model of `n` particles.
+    pub fn particles(n: usize, particles: &[usize]) -> Self {
+        let mut mask = vec![false; 3 * n];
+        for &p in particles {
+            mask[3 * p..3 * p + 3].fill(true);
+        }
+        Self::from_mask(mask)
+    }
+
+    pub fn is_fixed(&self, d: usize) -> bool {
+        self.fixed[d]
+    }
+
+    /// Position of DOF `d` in [`Self::free`] or [`Self::fixed`].
+    pub fn index(&self, d: usize) -> usize {
+        self.index[d]
+    }
+
+    /// The free DOFs, ascending.
+    pub fn free(&self) -> &[usize] {
+        &self.free
+    }
+
+    /// The prescribed DOFs, ascending.
+    pub fn fixed(&self) -> &[usize] {
+        &self.fixed_dofs
+    }
+
+    pub fn n_dofs(&self) -> usize {
+        self.fixed.len()
+    }
+}
+
+/// Newton and breaking-loop controls.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonOptions {
+    /// Converged when `max |r_f| ≤ tol · F̄` (module docs).
+    pub tol: f64,
+    pub max_iterations: usize,
+    /// Backtracking line search (halving, at most 8 times).
+    pub line_search: bool,
+    /// Bond failures one call may process before it reports an avalanche.
+    pub max_events: usize,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions {
+            tol: 1e-10,
+            max_iterations: 30,
+            line_search: true,
+            max_events: 10_000,
+        }
+    }
+}
+
+/// How an equilibrium solve went.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EquilibriumReport {
+    /// Newton iterations (dynamic relaxation: steps).
+    pub iterations: usize,
+    /// Relative residual `max |r_f| / F̄` at every iterate.
+    pub residuals: Vec<f64>,
+    /// Whether a singular tangent was regularized.
+    pub regularized: bool,
+    /// Totals of the final assembly.
+    pub stats: AssemblyStats,
+}
+
+/// Why a solve failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StaticsError {
+    #[error(
+        "equilibrium not reached in {iterations} iterations (relative residual {residual:.3e})"
+    )]
+    NotConverged { iterations: usize, residual: f64 },
+    #[error("non-finite {what} at DOF {dof} (particle {})", dof / 3)]
+    NonFinite { what: &'static str, dof: usize },
+    #[error(
+        "avalanche: more than {limit} bond failures in one solve (the increment is too large)"
+    )]
+    Avalanche { limit: usize },
+}
+
+/// One bond failure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BreakEvent {
+    pub bond: usize,
+    /// Its breaking measure (4.3) when it was removed.
+    pub p: f64,
+    pub eps: f64,
+    /// `max(|θ_i|, |θ_j|)`.
+    pub theta: f64,
+}
+
+/// A dense LU factorization with reusable storage.
+pub(crate) struct DenseLu {
+    pub(crate) a: Mat<f64>,
+    fwd: Vec<usize>,
+    bwd: Vec<usize>,
+    buf: MemBuffer,
+}
+
+impl DenseLu {
+    pub(crate) fn new(n: usize) -> Self {
+        let req = factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default())
+            .or(solve::solve_in_place_scratch::<usize, f64>(n, 16, Par::Seq));
+        DenseLu {
+            a: Mat::zeros(n, n),
+            fwd: vec![0; n],
+            bwd: vec![0; n],
+            buf: MemBuffer::new(req),
+        }
+    }
+
+    fn n(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// Factorizes `a` in place; returns the smallest over the largest pivot magnitude of the
+    /// first `nk` columns (the stiffness block of a saddle-point matrix).
+    pub(crate) fn factor(&mut self, nk: usize) -> f64 {
+        let n = self.n();
+        if n == 0 || nk == 0 {
+            if n > 0 {
+                factor::lu_in_place(
+                    self.a.as_mut(),
+                    &mut self.fwd,
+                    &mut self.bwd,
+                    Par::Seq,
+                    MemStack::new(&mut self.buf),
+                    Default::default(),
+                );
+            }
+            return 1.0;
+        }
+        factor::lu_in_place(
+            self.a.as_mut(),
+            &mut self.fwd,
+            &mut self.bwd,
+            Par::Seq,
+            MemStack::new(&mut self.buf),
+            Default::default(),
+        );
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for k in 0..nk.min(n) {
+            let p = self.a[(k, k)].abs();
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        if hi > 0.0 && lo.is_finite() {
+            lo / hi
+        } else {
+            0.0
+        }
+    }
+
+    /// Solves with the factorization for every column of `rhs` (at most 16 at a time).
+    pub(crate) fn solve(&mut self, mut rhs: MatMut<'_, f64>) {
+        let n = self.n();
+        if n == 0 {
+            return;
+        }
+        let ncols = rhs.ncols();
+        let mut start = 0;
+        while start < ncols {
+            let end = (start + 16).min(ncols);
+            let perm = PermRef::new_checked(&self.fwd, &self.bwd, n);
+            solve::solve_in_place(
+                self.a.as_ref(),
+                self.a.as_ref(),
+                perm,
+                rhs.as_mut().subcols_mut(start, end - start),
+                Par::Seq,
+                MemStack::new(&mut self.buf),
+            );
+            start = end;
+        }
+    }
+}
+
+/// Linear constraints `C q = b` on the DOFs (module docs). `c` is `k × n_dofs`; it must not
+/// involve prescribed DOFs.
+#[derive(Debug, Clone, Copy)]
+pub struct Constraint<'a> {
+    pub c: MatRef<'a, f64>,
+    pub rhs: &'a [f64],
+}
+
+impl Constraint<'_> {
+    pub fn rows(&self) -> usize {
+        self.c.nrows()
+    }
+}
+
+/// Reusable buffers of the solvers for one model, one set of prescribed DOFs and `k`
+/// constraint rows.
+pub struct Workspace {
+    pub(crate) r: Vec<f64>,
+    pub(crate) q_try: Vec<f64>,
+    pub(crate) rhs: Mat<f64>,
+    pub(crate) lu: DenseLu,
+    pub(crate) elements: Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
+    /// Dynamic relaxation: masses, velocities, previous residual.
+    pub(crate) mass: Vec<f64>,
+    pub(crate) vel: Vec<f64>,
+    pub(crate) r_old: Vec<f64>,
+    /// Least-squares multipliers of the current state.
+    pub(crate) lambda: Vec<f64>,
+    k: usize,
+}
+
+impl Workspace {
+    pub fn new(model: &StaticModel, pres: &Prescribed, constraint_rows: usize) -> Self {
+        let n = model.n_dofs();
+        let nf = pres.free().len();
+        let k = constraint_rows;
+        Workspace {
+            r: vec![0.0; n],
+            q_try: vec![0.0; n],
+            rhs: Mat::zeros(nf + k, 1),
+            lu: DenseLu::new(nf + k),
+            elements: Vec::new(),
+            mass: vec![0.0; n],
+            vel: vec![0.0; n],
+            r_old: vec![0.0; n],
+            lambda: vec![0.0; k],
+            k,
+        }
+    }
+
+    /// Internal forces of the last evaluation (all DOFs).
+    pub fn forces(&self) -> &[f64] {
+        &self.r
+    }
+
+    /// The constraint multipliers of the last solve (the loads the constraints exert).
+    pub fn multipliers(&self) -> &[f64] {
+        &self.lambda
+    }
+}
+
+/// Adds internal forces into `r` and, if given, free-free tangent entries into `k`.
+struct TangentSink<'a> {
+    r: &'a mut [f64],
+    k: Option<MatMut<'a, f64>>,
+    pres: &'a Prescribed,
+}
+
+impl Sink for TangentSink<'_> {
+    fn element(
+        &mut self,
+        _kind: ElementKind,
+        dofs: &[usize; 6],
+        r: &[f64; 6],
+        k: Option<&Matrix6<f64>>,
+    ) {
+        for a in 0..6 {
+            self.r[dofs[a]] += r[a];
+        }
+        if let (Some(km), Some(ke)) = (self.k.as_mut(), k) {
+            for a in 0..6 {
+                if self.pres.is_fixed(dofs[a]) {
+                    continue;
+                }
+                let ia = self.pres.index(dofs[a]);
+                for c in 0..6 {
+                    if self.pres.is_fixed(dofs[c]) {
+                        continue;
+                    }
+                    let ic = self.pres.index(dofs[c]);
+                    km[(ia, ic)] += ke[(a, c)];
+                }
+            }
+        }
+    }
+}
+
+/// Gram matrix `C_f C_fᵀ` of the constraints over the free DOFs, factorized.
+pub(crate) struct Gram(Option<nalgebra::linalg::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>);
+
+impl Gram {
+    pub(crate) fn new(cons: Option<&Constraint<'_>>, pres: &Prescribed) -> Self {
+        Gram(cons.map(|c| {
+            let k = c.rows();
+            nalgebra::DMatrix::from_fn(k, k, |i, j| {
+                pres.free()
+                    .iter()
+                    .map(|&d| c.c[(i, d)] * c.c[(j, d)])
+                    .sum::<f64>()
+            })
+            .lu()
+        }))
+    }
+
+    /// The least-squares multipliers `argmin ‖r_f − C_fᵀ λ‖` into `lambda`, and `r − Cᵀλ`
+    /// written into `r` at the free DOFs.
+    pub(crate) fn project(
+        &self,
+        cons: Option<&Constraint<'_>>,
+        pres: &Prescribed,
+        r: &mut [f64],
+        lambda: &mut [f64],
+    ) {
+        let (Some(lu), Some(c)) = (&self.0, cons) else {
+            return;
+        };
+        let k = c.rows();
+        let rhs = nalgebra::DVector::from_fn(k, |i, _| {
+            pres.free().iter().map(|&d| c.c[(i, d)] * r[d]).sum::<f64>()
+        });
+        let l = lu.solve(&rhs).unwrap_or_else(|| nalgebra::DVector::zeros(k));
+        lambda.copy_from_slice(l.as_slice());
+        for &d in pres.free() {
+            let mut s = 0.0;
+            for i in 0..k {
+                s += c.c[(i, d)] * l[i];
+            }
+            r[d] -= s;
+        }
+    }
+}
+
+/// Largest relative constraint violation `max |C q − b| / max(|b|, |C||q|)`.
+pub(crate) fn violation(cons: Option<&Constraint<'_>>, q: &[f64]) -> f64 {
+    let Some(c) = cons else {
+        return 0.0;
+    };
+    let (mut v, mut scale) = (0.0f64, f64::MIN_POSITIVE);
+    for i in 0..c.rows() {
+        let (mut s, mut a) = (0.0, 0.0);
+        for (d, qd) in q.iter().enumerate() {
+            s += c.c[(i, d)] * qd;
+            a += (c.c[(i, d)] * qd).abs();
+        }
+        v = v.max((s - c.rhs[i]).abs());
+        scale = scale.max(c.rhs[i].abs()).max(a);
+    }
+    v / scale
+}
+
+/// Scaled residual measures over the free DOFs: (max norm, 2-norm), moments / `ls`.
+pub(crate) fn residual_norms(r: &[f64], pres: &Prescribed, ls: f64) -> (f64, f64) {
+    let mut mx = 0.0f64;
+    let mut s2 = 0.0;
+    for &d in pres.free() {
+        let v = if d % 3 == 2 { r[d] / ls } else { r[d] };
+        mx = mx.max(v.abs());
+        s2 += v * v;
+    }
+    (mx, s2.sqrt())
+}
+
+/// `res / F̄` with the conventions of the module docs (0 when nothing acts and nothing is
+/// unbalanced).
+pub(crate) fn relative(res: f64, stats: &AssemblyStats) -> f64 {
+    let f = stats.mean_force();
+    if res == 0.0 {
+        0.0
+    } else if f > 0.0 {
+        res / f
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Internal forces `r` at `q` (all DOFs), and the assembly totals.
+pub fn internal_forces(
+    model: &StaticModel,
+    q: &[f64],
+    broken: &[bool],
+    pres: &Prescribed,
+    r: &mut [f64],
+) -> AssemblyStats {
+    r.fill(0.0);
+    model.assemble(q, broken, false, &mut TangentSink { r, k: None, pres })
+}
+
+/// The unbalanced force at `q` into `ws.r` (internal forces minus the least-squares
+/// constraint loads at the free DOFs): returns the assembly totals and the scaled norms.
+fn unbalanced(
+    model: &StaticModel,
+    q: &[f64],
+    broken: &[bool],
+    pres: &Prescribed,
+    cons: Option<&Constraint<'_>>,
+    gram: &Gram,
+    ws: &mut Workspace,
+) -> (AssemblyStats, f64, f64) {
+    let st = internal_forces(model, q, broken, pres, &mut ws.r);
+    gram.project(cons, pres, &mut ws.r, &mut ws.lambda);
+    let (mx, n2) = residual_norms(&ws.r, pres, model.length_scale());
+    (st, mx, n2)
+}
+
+/// Newton's method on the free DOFs of `q` under the constraints `cons` (module docs); the
+/// prescribed entries of `q` are kept. On return `ws.forces()` holds the internal forces at
+/// the solution (the reactions at prescribed and constrained DOFs) and `ws.multipliers()` the
+/// constraint loads.
+pub fn equilibrate(
+    model: &StaticModel,
+    q: &mut [f64],
+    broken: &[bool],
+    pres: &Prescribed,
+    cons: Option<&Constraint<'_>>,
+    opts: &NewtonOptions,
+    ws: &mut Workspace,
+) -> Result<EquilibriumReport, StaticsError> {
+    let ls = model.length_scale();
+    let nf = pres.free().len();
+    let k = cons.map_or(0, |c| c.rows());
+    debug_assert_eq!(k, ws.k);
+    let gram = Gram::new(cons, pres);
+    let mut rep = EquilibriumReport::default();
+    for it in 0..=opts.max_iterations {
+        ws.r.fill(0.0);
+        ws.lu.a.fill(0.0);
+        let stats = model.assemble(
+            q,
+            broken,
+            it < opts.max_iterations,
+            &mut TangentSink {
+                r: &mut ws.r,
+                k: Some(ws.lu.a.as_mut().submatrix_mut(0, 0, nf, nf)),
+                pres,
+            },
+        );
+        ws.r_old.copy_from_slice(&ws.r);
+        gram.project(cons, pres, &mut ws.r, &mut ws.lambda);
+        let (mx, n2) = residual_norms(&ws.r, pres, ls);
+        if !mx.is_finite() {
+            let dof = pres
+                .free()
+                .iter()
+                .copied()
+                .find(|&d| !ws.r[d].is_finite())
+                .unwrap_or(0);
+            return Err(StaticsError::NonFinite {
+                what: "internal force",
+                dof,
+            });
+        }
+        let rel = relative(mx, &stats);
+        rep.residuals.push(rel);
+        rep.stats = stats;
+        rep.iterations = it;
+        if (rel <= opts.tol && violation(cons, q) <= 1e-10) || nf == 0 {
+            ws.r.copy_from_slice(&ws.r_old);
+            return Ok(rep);
+        }
+        if it == opts.max_iterations {
+            break;
+        }
+        let fill_c = |a: &mut MatMut<'_, f64>| {
+            if let Some(c) = cons {
+                for i in 0..k {
+                    for (col, &d) in pres.free().iter().enumerate() {
+                        a[(nf + i, col)] = c.c[(i, d)];
+                        a[(col, nf + i)] = -c.c[(i, d)];
+                    }
+                }
+            }
+        };
+        fill_c(&mut ws.lu.a.as_mut());
+        factor_regularized(&mut ws.lu, nf, &mut rep.regularized, |mut a| {
+            ws.r.fill(0.0);
+            a.fill(0.0);
+            model.assemble(
+                q,
+                broken,
+                true,
+                &mut TangentSink {
+                    r: &mut ws.r,
+                    k: Some(a.as_mut().submatrix_mut(0, 0, nf, nf)),
+                    pres,
+                },
+            );
+            fill_c(&mut a);
+        });
+        for (row, &d) in pres.free().iter().enumerate() {
+            ws.rhs[(row, 0)] = -ws.r_old[d];
+        }
+        if let Some(c) = cons {
+            for i in 0..k {
+                let cq: f64 = (0..q.len()).map(|d| c.c[(i, d)] * q[d]).sum();
+                ws.rhs[(nf + i, 0)] = c.rhs[i] - cq;
+            }
+        }
+        ws.lu.solve(ws.rhs.as_mut());
+        if let Some(row) = (0..nf).find(|&row| !ws.rhs[(row, 0)].is_finite()) {
+            return Err(StaticsError::NonFinite {
+                what: "Newton update",
+                dof: pres.free()[row],
+            });
+        }
+        // Trust region, then backtracking on the scaled 2-norm of the unbalanced force.
+        let mut big = 0.0f64;
+        for (row, &d) in pres.free().iter().enumerate() {
+            let lim = if d % 3 == 2 { MAX_STEP } else { MAX_STEP * ls };
+            big = big.max(ws.rhs[(row, 0)].abs() / lim);
+        }
+        let mut alpha = if big > 1.0 { 1.0 / big } else { 1.0 };
+        let tries = if opts.line_search { 8 } else { 0 };
+        for t in 0..=tries {
+            ws.q_try.copy_from_slice(q);
+            for (row, &d) in pres.free().iter().enumerate() {
+                ws.q_try[d] += alpha * ws.rhs[(row, 0)];
+            }
+            if t == tries {
+                break;
+            }
+            let q_try = std::mem::take(&mut ws.q_try);
+            let (st, mx_t, n2_t) = unbalanced(model, &q_try, broken, pres, cons, &gram, ws);
+            ws.q_try = q_try;
+            if n2_t <= (1.0 - 1e-4 * alpha) * n2 || relative(mx_t, &st) <= opts.tol {
+                break;
+            }
+            alpha *= 0.5;
+        }
+        q.copy_from_slice(&ws.q_try);
+    }
+    Err(StaticsError::NotConverged {
+        iterations: opts.max_iterations,
+        residual: rep.residuals.last().copied().unwrap_or(f64::NAN),
+    })
+}
+
+/// Factorizes `lu.a`; if it is singular, refills it with `refill` and factorizes it with `μ`
+/// added to the first `nk` diagonal entries (the stiffness block, module docs).
+fn factor_regularized(
+    lu: &mut DenseLu,
+    nk: usize,
+    regularized: &mut bool,
+    refill: impl FnOnce(MatMut<'_, f64>),
+) {
+    let dmax = (0..nk).fold(0.0f64, |m, k| m.max(lu.a[(k, k)].abs()));
+    let ratio = lu.factor(nk);
+    if ratio > SINGULAR_PIVOT {
+        return;
+    }
+    *regularized = true;
+    refill(lu.a.as_mut());
+    let mu = REGULARIZATION * dmax.max(f64::MIN_POSITIVE);
+    for k in 0..nk {
+        lu.a[(k, k)] += mu;
+    }
+    lu.factor(nk);
+}
+
+/// Equilibrates with `solve`, then breaks the most critical bond and repeats (module docs).
+/// Bonds are breakable only with a `rule`. Appends the failures to `events`.
+pub fn break_one_at_a_time(
+    model: &StaticModel,
+    q: &mut [f64],
+    broken: &mut [bool],
+    rule: Option<&Breaking>,
+    max_events: usize,
+    events: &mut Vec<BreakEvent>,
+    mut solve: impl FnMut(&mut [f64], &[bool]) -> Result<EquilibriumReport, StaticsError>,
+) -> Result<EquilibriumReport, StaticsError> {
+    let mut count = 0;
+    loop {
+        let rep = solve(q, broken)?;
+        let Some(rule) = rule else {
+            return Ok(rep);
+        };
+        let mut worst: Option<BreakEvent> = None;
+        for b in 0..model.bonds().len() {
+            if broken[b] {
+                continue;
+            }
+            let d = model.bond_deformation(b, q);
+            let c = rule.check(&d);
+            if c.broken && worst.is_none_or(|w| c.p > w.p) {
+                worst = Some(BreakEvent {
+                    bond: b,
+                    p: c.p,
+                    eps: d.eps,
+                    theta: d.theta_i.abs().max(d.theta_j.abs()),
+                });
+            }
+        }
+        let Some(ev) = worst else {
+            return Ok(rep);
+        };
+        if count >= max_events {
+            return Err(StaticsError::Avalanche { limit: max_events });
+        }
+        broken[ev.bond] = true;
+        events.push(ev);
+        count += 1;
+    }
+}
+
+/// The stiffness seen by the generalized coordinates (module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Condensed {
+    /// Number of generalized coordinates.
+    pub m: usize,
+    /// Row-major `m × m`: the cohesive and the contact elements' part of `A_sᵀ (K Y)_s`.
+    pub cohesive: Vec<f64>,
+    pub contact: Vec<f64>,
+    /// `Y = ∂q/∂g` (all DOFs × m).
+    pub y: Mat<f64>,
+    /// Whether the tangent was singular and regularized.
+    pub regularized: bool,
+}
+
+impl Condensed {
+    /// `C_ij = C_coh + C_con`.
+    pub fn total(&self, i: usize, j: usize) -> f64 {
+        self.cohesive[i * self.m + j] + self.contact[i * self.m + j]
+    }
+}
+
+/// The response of the equilibrium at `q` to the generalized coordinates `g` (module docs):
+/// the prescribed DOFs move by `a_p` (rows in the order of [`Prescribed::fixed`]), the
+/// constraint right-hand side by `b` (`k × m`, with `cons`); the stiffness is projected onto
+/// the stress DOFs `stress_dofs` with their map `a_s`.
+#[allow(clippy::too_many_arguments)]
+pub fn condense(
+    model: &StaticModel,
+    q: &[f64],
+    broken: &[bool],
+    pres: &Prescribed,
+    a_p: MatRef<'_, f64>,
+    cons: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
+    stress_dofs: &[usize],
+    a_s: MatRef<'_, f64>,
+    ws: &mut Workspace,
+) -> Condensed {
+    let m = a_s.ncols();
+    let n = model.n_dofs();
+    let nf = pres.free().len();
+    let k = cons.map_or(0, |c| c.0.nrows());
+    struct Collect<'a> {
+        list: &'a mut Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
+    }
+    impl Sink for Collect<'_> {
+        fn element(
+            &mut self,
+            kind: ElementKind,
+            dofs: &[usize; 6],
+            _r: &[f64; 6],
+            k: Option<&Matrix6<f64>>,
+        ) {
+            if let Some(k) = k {
+                self.list.push((kind, *dofs, *k));
+            }
+        }
+    }
+    ws.elements.clear();
+    model.assemble(
+        q,
+        broken,
+        true,
+        &mut Collect {
+            list: &mut ws.elements,
+        },
+    );
+    let fill = |a: &mut MatMut<'_, f64>, elements: &[(ElementKind, [usize; 6], Matrix6<f64>)]| {
+        a.fill(0.0);
+        for (_, dofs, ke) in elements {
+            for r in 0..6 {
+                if pres.is_fixed(dofs[r]) {
+                    continue;
+                }
+                let ir = pres.index(dofs[r]);
+                for c in 0..6 {
+                    if !pres.is_fixed(dofs[c]) {
+                        a[(ir, pres.index(dofs[c]))] += ke[(r, c)];
+                    }
+                }
+            }
+        }
+        if let Some((c, _)) = cons {
+            for i in 0..k {
+                for (col, &d) in pres.free().iter().enumerate() {
+                    a[(nf + i, col)] = c[(i, d)];
+                    a[(col, nf + i)] = -c[(i, d)];
+                }
+            }
+        }
+    };
+    let mut regularized = false;
+    {
+        let elements = &ws.elements;
+        let mut a_mut = ws.lu.a.as_mut();
+        fill(&mut a_mut, elements);
+        factor_regularized(&mut ws.lu, nf, &mut regularized, |mut a| fill(&mut a, elements));
+    }
+    // Right-hand sides: −K_fp A_p, and B − C_p A_p for the multiplier rows.
+    let mut y = Mat::<f64>::zeros(n, m);
+    for (row, &d) in pres.fixed().iter().enumerate() {
+        for g in 0..m {
+            y[(d, g)] = a_p[(row, g)];
+        }
+    }
+    let mut rhs = Mat::<f64>::zeros(nf + k, m);
+    for (_, dofs, ke) in &ws.elements {
+        for c in 0..6 {
+            if !pres.is_fixed(dofs[c]) {
+                continue;
+            }
+            let ac = pres.index(dofs[c]);
+            for r in 0..6 {
+                if pres.is_fixed(dofs[r]) {
+                    continue;
+                }
+                let fr = pres.index(dofs[r]);
+                for g in 0..m {
+                    rhs[(fr, g)] -= ke[(r, c)] * a_p[(ac, g)];
+                }
+            }
+        }
+    }
+    if let Some((c, b)) = cons {
+        for i in 0..k {
+            for g in 0..m {
+                let cp: f64 = pres
+                    .fixed()
+                    .iter()
+                    .enumerate()
+                    .map(|(row, &d)| c[(i, d)] * a_p[(row, g)])
+                    .sum();
+                rhs[(nf + i, g)] = b[(i, g)] - cp;
+            }
+        }
+    }
+    ws.lu.solve(rhs.as_mut());
+    for (row, &d) in pres.free().iter().enumerate() {
+        for g in 0..m {
+            y[(d, g)] = rhs[(row, g)];
+        }
+    }
+    // A_sᵀ (K Y)_s per kind.
+    let mut srow = vec![usize::MAX; n];
+    for (i, &d) in stress_dofs.iter().enumerate() {
+        srow[d] = i;
+    }
+    let mut ky = [
+        Mat::<f64>::zeros(stress_dofs.len(), m),
+        Mat::<f64>::zeros(stress_dofs.len(), m),
+    ];
+    for (kind, dofs, ke) in &ws.elements {
+        let part = &mut ky[usize::from(!kind.is_cohesive())];
+        for r in 0..6 {
+            let sr = srow[dofs[r]];
+            if sr == usize::MAX {
+                continue;
+            }
+            for c in 0..6 {
+                for g in 0..m {
+                    part[(sr, g)] += ke[(r, c)] * y[(dofs[c], g)];
+                }
+            }
+        }
+    }
+    let mut parts = [vec![0.0; m * m], vec![0.0; m * m]];
+    for (p, out) in parts.iter_mut().enumerate() {
+        for i in 0..m {
+            for j in 0..m {
+                out[i * m + j] = (0..stress_dofs.len())
+                    .map(|s| a_s[(s, i)] * ky[p][(s, j)])
+                    .sum();
+            }
+        }
+    }
+    let [cohesive, contact] = parts;
+    Condensed {
+        m,
+        cohesive,
+        contact,
+        y,
+        regularized,
+    }
+}
