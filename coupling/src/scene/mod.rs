@@ -9,10 +9,12 @@
 //! the rule.
 
 pub mod dem;
-pub mod homogenization;
 pub mod dem_cohesion;
+pub mod fe2;
 pub mod fem;
 pub mod fem_gradient;
+pub mod homogenization;
+pub mod rve;
 pub mod validate;
 
 use crate::error::{FedemError, Result, Violation};
