@@ -25,6 +25,7 @@
 //! faer's sparse LU. The plate reactions give the traction: τ = Σ R_x(top)/W, σ_yy =
 //! −Σ R_y(top)/W.
 
+use crate::calibrate::control_volume::RveAverage;
 use faer::prelude::*;
 use faer::sparse::{SparseColMat, Triplet};
 use micro_dem::bond::beam::{Beam, BeamEnds, BeamMaterial};
@@ -401,6 +402,130 @@ impl Layer {
                 phi: a[3] / a[0],
             })
             .collect()
+    }
+
+    /// The micropolar RVE averages (seed ch. 8, [`micro_dem::homogenize::micropolar`]) of
+    /// RVE_k around every free central particle whose circle reaches no plate particle, in the
+    /// solved state `s`.
+    ///
+    /// The periodic layer is unwrapped into three copies side by side (particles and bonds of
+    /// the copies at x − W, x, x + W, with the same displacements), so that a circle around a
+    /// central particle never meets the seam; the interactions are the beams' forces and end
+    /// moments at the current configuration. The stress is the traditional cut form `t_cut`
+    /// (forces at the bonds' midpoints over V₁, exact on a lattice in a uniform state; the
+    /// centre form (8.22) over V₂ overestimates it by the strip of bonds along ∂R₂, 14 % for
+    /// RVE_5), the couple stress ⟨M̄⟩ of (8.25) and the kinematics (8.26)–(8.28).
+    pub fn rve_averages(
+        &self,
+        s: &LayerSolution,
+        size: micro_dem::homogenize::rve::RveSize,
+    ) -> Result<Vec<RveAverage>, LayerError> {
+        use micro_dem::homogenize::micropolar::{Loads, MicropolarOptions, micropolar};
+        use micro_dem::homogenize::rve::{Assembly, Rve};
+        use micro_dem::homogenize::{InteractionSet, PairInteraction, State};
+        let n = self.len();
+        let w = self.width;
+        let shifts = [-w, 0.0, w];
+        let idx = |copy: usize, k: usize| copy * n + k;
+        let mut polys = Vec::with_capacity(3 * n);
+        for sh in shifts {
+            for c in &self.cells {
+                polys.push(c.transformed(0.0, Vec2::new(sh, 0.0)));
+            }
+        }
+        let mut pairs = Vec::new();
+        let mut bonds3: Vec<(usize, usize, &LayerBond)> = Vec::new();
+        for copy in 0..3 {
+            for b in &self.bonds {
+                let cj = copy as i64 + (b.shift / w).round() as i64;
+                if !(0..3).contains(&cj) {
+                    continue;
+                }
+                let (i, j) = (idx(copy, b.i), idx(cj as usize, b.j));
+                pairs.push((i, j));
+                bonds3.push((i, j, b));
+            }
+        }
+        let hgt = self.spec.ny as f64 * self.spec.spacing;
+        let outside: Vec<bool> = (0..3 * n)
+            .map(|g| {
+                let (copy, k) = (g / n, g % n);
+                self.is_plate(k) || copy != 1
+            })
+            .collect();
+        let asm = Assembly::new(&polys, &pairs, outside, 1.0)
+            .map_err(|e| LayerError::Input(e.to_string()))?;
+        let x: Vec<Vec2> = (0..3 * n)
+            .map(|g| {
+                let k = g % n;
+                asm.centres()[g] + Vec2::new(s.u[k][0], s.u[k][1])
+            })
+            .collect();
+        let phi: Vec<f64> = (0..3 * n).map(|g| s.u[g % n][2]).collect();
+        let mut inter = InteractionSet::new();
+        for &(i, j, b) in &bonds3 {
+            let r = b.beam.response(&BeamEnds {
+                x_i: x[i],
+                phi_i: phi[i],
+                x_j: x[j],
+                phi_j: phi[j],
+            });
+            inter.list.push(PairInteraction::beam(
+                i,
+                j,
+                r.on_i.force,
+                r.on_i.moment,
+                r.on_j.moment,
+            ));
+        }
+        inter.index(3 * n);
+        let radius = size.radius(asm.mean_size());
+        let plate_y = |sel: &[bool], top: bool| {
+            (0..n)
+                .filter(|&k| sel[k])
+                .map(|k| self.centres[k].y)
+                .fold(if top { f64::INFINITY } else { f64::NEG_INFINITY }, |a, y| {
+                    if top { a.min(y) } else { a.max(y) }
+                })
+        };
+        let (ylo, yhi) = (plate_y(&self.bottom, false), plate_y(&self.top, true));
+        let state = State {
+            x: &x,
+            phi: &phi,
+            v: None,
+            omega: None,
+            inertia: None,
+        };
+        let mut loads = Loads::default();
+        let opts = MicropolarOptions::default();
+        let mut out = Vec::new();
+        for k in 0..n {
+            let c = self.centres[k];
+            if self.is_plate(k) || c.y - radius <= ylo || c.y + radius >= yhi || c.y > hgt {
+                continue;
+            }
+            let rve = match Rve::build(&asm, idx(1, k), size) {
+                Ok(r) => r,
+                Err(_) => continue,
+            };
+            if rve.members.iter().any(|&m| self.is_plate(m % n)) {
+                continue;
+            }
+            let a = micropolar(&rve, &asm, &state, &inter, &opts, &mut loads);
+            let t = a.t_cut;
+            let e = a.eps;
+            out.push(RveAverage {
+                x: [c.x, c.y - self.y0],
+                radius,
+                sample: crate::calibrate::law::Sample {
+                    strain: [e[(0, 0)], e[(1, 1)], e[(0, 1)], e[(1, 0)]],
+                    kappa: [a.kappa.x, a.kappa.y],
+                    stress: [t[(0, 0)], t[(1, 1)], t[(0, 1)], t[(1, 0)]],
+                    couple: [a.m_bar.x, a.m_bar.y],
+                },
+            });
+        }
+        Ok(out)
     }
 
     /// Bond direction angles (for the fabric).
