@@ -11,7 +11,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use micro_dem::boundary::setup::{Biaxial, BiaxialParams};
 use micro_dem::contact::ContactLaw;
-use micro_dem::contact::narrow::{Scratch, overlap_pair_with};
+use micro_dem::geometry::{OverlapScratch, overlap_with};
 use micro_dem::generate::{Region, dense_specimen};
 use micro_dem::geometry::{Vec2, overlap};
 use micro_dem::integrate::Scheme;
@@ -97,13 +97,13 @@ fn bench(c: &mut Criterion) {
     let pairs: Vec<(usize, usize)> = sim.contacts().map(|c| (c.i, c.j)).collect();
     let mut g = c.benchmark_group("narrow");
     g.throughput(Throughput::Elements(pairs.len() as u64));
-    let mut scratch = Scratch::default();
+    let mut scratch = OverlapScratch::default();
     g.bench_function("sim_kernel", |b| {
         b.iter(|| {
             let mut a = 0.0;
             for &(i, j) in &pairs {
                 if let Some(o) =
-                    overlap_pair_with(&mut scratch, &polys[i], &boxes[i], &polys[j], &boxes[j])
+                    overlap_with(&mut scratch, &polys[i], &boxes[i], &polys[j], &boxes[j])
                 {
                     a += o.area;
                 }

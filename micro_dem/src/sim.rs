@@ -35,11 +35,11 @@
 use crate::boundary::walls::load_length;
 use crate::boundary::{Motion, Wall, WallDof};
 use crate::contact::broad_phase::{BroadPhase, PairSet, WallBox};
-use crate::contact::law::{Body, ContactForce, ContactLaw};
-use crate::contact::narrow::{Scratch, overlap_pair_with};
-use crate::geometry::{Overlap, Polygon, Vec2};
+use crate::contact::law::{ContactForce, ContactLaw, Kinematics, PairConstants};
+use crate::geometry::{Overlap, OverlapScratch, Polygon, Vec2, overlap_with};
 use crate::integrate::{CriticalStep, Integrator, Scheme, critical_time_step};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// g/cm³ expressed in kN s²/cm⁴ (module doc).
@@ -288,6 +288,13 @@ pub struct Sim {
     forces: Vec<Option<ContactForce>>,
     wall_overlaps: Vec<Option<Overlap>>,
     wall_forces: Vec<Option<ContactForce>>,
+    /// m_eff and 1/d^c of every listed pair (particle pairs, particle–wall pairs).
+    pair_const: Vec<PairConstants>,
+    wall_const: Vec<PairConstants>,
+    /// Force on j (x, y), moment on i, moment on j of every listed pair (zero when not in
+    /// contact): what the per-particle reduction reads.
+    pair_fm: Vec<[f64; 4]>,
+    wall_fm: Vec<[f64; 4]>,
     /// Force accumulators, 3N: all x, all y, all moments.
     f: Vec<f64>,
     acc: Vec<f64>,
@@ -341,6 +348,10 @@ impl Sim {
             forces: Vec::new(),
             wall_overlaps: Vec::new(),
             wall_forces: Vec::new(),
+            pair_const: Vec::new(),
+            wall_const: Vec::new(),
+            pair_fm: Vec::new(),
+            wall_fm: Vec::new(),
             f: vec![0.0; 3 * n],
             acc: vec![0.0; 3 * n],
             inv_m,
@@ -661,6 +672,51 @@ impl Sim {
         Ok(())
     }
 
+    /// The failure for the first pair (in list order: particle pairs, then particle–wall
+    /// pairs) whose overlap exceeds the blow-up fraction of the (smaller) particle's area.
+    #[cold]
+    fn blow_up(&self, t: f64) -> Failure {
+        let frac = self.cfg.blowup_overlap;
+        let area = &self.particles.area;
+        let pairs = self.bp.pairs();
+        let fail = |what: String, location: String| Failure {
+            what,
+            location,
+            step: 0,
+            time: t,
+        };
+        if let Some((o, p)) = self.overlaps.iter().zip(pairs).find_map(|(o, p)| {
+            o.filter(|o| o.area > frac * area[p[0] as usize].min(area[p[1] as usize]))
+                .map(|o| (o, p))
+        }) {
+            return fail(
+                format!(
+                    "blow-up: overlap area {:.4e} cm² exceeds {} of the smaller particle's area",
+                    o.area, frac
+                ),
+                format!("contact of particles {} and {}", p[0], p[1]),
+            );
+        }
+        let wall_pairs = self.bp.wall_pairs();
+        let k = self
+            .wall_overlaps
+            .iter()
+            .zip(wall_pairs)
+            .position(|(o, p)| o.is_some_and(|o| o.area > frac * area[p.0 as usize]))
+            .expect("a blow-up was flagged");
+        let p = wall_pairs[k];
+        fail(
+            format!(
+                "blow-up: overlap with a wall exceeds {} of the particle's area",
+                frac
+            ),
+            format!(
+                "particle {} against wall `{}`",
+                p.0, self.walls[p.1 as usize].name
+            ),
+        )
+    }
+
     fn apply_prescribed(&mut self, t: f64) {
         for c in &self.constraints {
             let (x, v, a) = c.motion.at(t);
@@ -683,12 +739,6 @@ impl Sim {
         let n = self.len();
         let nw = self.walls.len();
         let stride = self.particles.stride;
-        let fail = |what: String, location: String| Failure {
-            what,
-            location,
-            step: 0,
-            time: t,
-        };
 
         // --- broad phase -------------------------------------------------------------
         let t0 = Instant::now();
@@ -720,6 +770,27 @@ impl Sim {
             self.wall_overlaps.resize(self.bp.wall_pairs().len(), None);
             self.wall_forces.clear();
             self.wall_forces.resize(self.bp.wall_pairs().len(), None);
+            // The constants of (3.3) of every listed pair, fixed while the lists are.
+            let parts = &self.particles;
+            self.pair_const.clear();
+            self.pair_const.extend(self.bp.pairs().iter().map(|p| {
+                let (i, j) = (p[0] as usize, p[1] as usize);
+                PairConstants::from_parts(parts.mass[i], parts.d[i], parts.mass[j], parts.d[j])
+            }));
+            self.wall_const.clear();
+            self.wall_const
+                .extend(self.bp.wall_pairs().iter().map(|&(i, w)| {
+                    PairConstants::from_parts(
+                        parts.mass[i as usize],
+                        parts.d[i as usize],
+                        self.walls[w as usize].mass,
+                        f64::INFINITY,
+                    )
+                }));
+            self.pair_fm.clear();
+            self.pair_fm.resize(self.bp.pairs().len(), [0.0; 4]);
+            self.wall_fm.clear();
+            self.wall_fm.resize(self.bp.wall_pairs().len(), [0.0; 4]);
         }
         let t1 = Instant::now();
         self.timers.broad_phase += (t1 - t0).as_secs_f64();
@@ -757,12 +828,12 @@ impl Sim {
             .par_iter_mut()
             .zip(pairs.par_iter())
             .with_min_len(MIN_LEN)
-            .for_each_init(Scratch::default, |scratch, (o, p)| {
+            .for_each_init(OverlapScratch::default, |scratch, (o, p)| {
                 let (i, j) = (p[0] as usize, p[1] as usize);
                 *o = if disjoint(&aabb[i], &aabb[j]) {
                     None
                 } else {
-                    overlap_pair_with(scratch, verts(i), &aabb[i], verts(j), &aabb[j])
+                    overlap_with(scratch, verts(i), &aabb[i], verts(j), &aabb[j])
                 };
             });
         let wall_pairs = self.bp.wall_pairs();
@@ -771,130 +842,113 @@ impl Sim {
             .par_iter_mut()
             .zip(wall_pairs.par_iter())
             .with_min_len(MIN_LEN)
-            .for_each_init(Scratch::default, |scratch, (o, &(i, w))| {
+            .for_each_init(OverlapScratch::default, |scratch, (o, &(i, w))| {
                 let (i, w) = (i as usize, w as usize);
                 *o = if disjoint(&aabb[i], &wall_boxes[w]) {
                     None
                 } else {
-                    overlap_pair_with(scratch, verts(i), &aabb[i], &wall_world[w], &wall_boxes[w])
+                    overlap_with(scratch, verts(i), &aabb[i], &wall_world[w], &wall_boxes[w])
                 };
             });
-        // Blow-up: the first pair (in list order) whose overlap is a large part of a particle.
-        let frac = self.cfg.blowup_overlap;
-        let area = &parts.area;
-        let blown = self
-            .overlaps
-            .par_iter()
-            .zip(pairs.par_iter())
-            .with_min_len(MIN_LEN)
-            .position_first(|(o, p)| {
-                o.is_some_and(|o| o.area > frac * area[p[0] as usize].min(area[p[1] as usize]))
-            });
-        if let Some(k) = blown {
-            let p = pairs[k];
-            let o = self.overlaps[k].expect("found as overlapping");
-            return Err(fail(
-                format!(
-                    "blow-up: overlap area {:.4e} cm² exceeds {} of the smaller particle's area",
-                    o.area, frac
-                ),
-                format!("contact of particles {} and {}", p[0], p[1]),
-            ));
-        }
-        if let Some(k) = self
-            .wall_overlaps
-            .iter()
-            .zip(wall_pairs)
-            .position(|(o, p)| o.is_some_and(|o| o.area > frac * area[p.0 as usize]))
-        {
-            let p = wall_pairs[k];
-            return Err(fail(
-                format!(
-                    "blow-up: overlap with a wall exceeds {} of the particle's area",
-                    frac
-                ),
-                format!(
-                    "particle {} against wall `{}`",
-                    p.0, self.walls[p.1 as usize].name
-                ),
-            ));
-        }
         let t2 = Instant::now();
         self.timers.narrow_phase += (t2 - t1).as_secs_f64();
 
         // --- forces ------------------------------------------------------------------
+        // Per pair: the contact law into its own slot, the force on j and the two moments
+        // also into a compact slot for the reduction (zero for a pair not in contact), and a
+        // flag when the overlap is a blow-up (reported below for the first such pair in list
+        // order, so the report does not depend on the thread count).
         let vel = self.integ.vel();
         let (vx, rest) = vel.split_at(n);
         let (vy, vw) = rest.split_at(n);
-        let body = |k: usize| Body {
+        let kin = |k: usize| Kinematics {
             x: Vec2::new(px[k], py[k]),
             v: Vec2::new(vx[k], vy[k]),
             omega: vw[k],
-            mass: parts.mass[k],
-            d: parts.d[k],
         };
         let law = self.cfg.law;
+        let frac = self.cfg.blowup_overlap;
+        let area = &parts.area;
+        let blown = AtomicBool::new(false);
         self.forces
             .par_iter_mut()
+            .zip(self.pair_fm.par_iter_mut())
             .zip(self.overlaps.par_iter().zip(pairs.par_iter()))
+            .zip(self.pair_const.par_iter())
             .with_min_len(MIN_LEN)
-            .for_each(|(f, (o, p))| {
-                *f = o
-                    .as_ref()
-                    .map(|o| law.force(o, &body(p[0] as usize), &body(p[1] as usize)));
+            .for_each(|(((f, fm), (o, p)), pc)| match o {
+                Some(o) => {
+                    let (i, j) = (p[0] as usize, p[1] as usize);
+                    if o.area > frac * area[i].min(area[j]) {
+                        blown.store(true, Ordering::Relaxed);
+                    }
+                    let c = law.force_with(o, &kin(i), &kin(j), pc.m_eff, pc.inv_dc);
+                    *fm = [c.force_on_j.x, c.force_on_j.y, c.moment_on_i, c.moment_on_j];
+                    *f = Some(c);
+                }
+                None => {
+                    *fm = [0.0; 4];
+                    *f = None;
+                }
             });
         let wvel = self.winteg.vel();
-        let walls = &self.walls;
         self.wall_forces
             .par_iter_mut()
+            .zip(self.wall_fm.par_iter_mut())
             .zip(self.wall_overlaps.par_iter().zip(wall_pairs.par_iter()))
+            .zip(self.wall_const.par_iter())
             .with_min_len(MIN_LEN)
-            .for_each(|(f, (o, &(i, w)))| {
-                *f = o.as_ref().map(|o| {
-                    let w = w as usize;
-                    let wb = Body {
+            .for_each(|(((f, fm), (o, &(i, w))), pc)| match o {
+                Some(o) => {
+                    let (i, w) = (i as usize, w as usize);
+                    if o.area > frac * area[i] {
+                        blown.store(true, Ordering::Relaxed);
+                    }
+                    let wk = Kinematics {
                         x: Vec2::new(wall_centers[w][0], wall_centers[w][1]),
                         v: Vec2::new(wvel[w], wvel[nw + w]),
                         omega: 0.0,
-                        mass: walls[w].mass,
-                        d: f64::INFINITY,
                     };
-                    law.force(o, &body(i as usize), &wb)
-                });
+                    let c = law.force_with(o, &kin(i), &wk, pc.m_eff, pc.inv_dc);
+                    *fm = [c.force_on_j.x, c.force_on_j.y, c.moment_on_i, 0.0];
+                    *f = Some(c);
+                }
+                None => {
+                    *fm = [0.0; 4];
+                    *f = None;
+                }
             });
+        if blown.load(Ordering::Relaxed) {
+            return Err(self.blow_up(t));
+        }
         let (fx, rest) = self.f.split_at_mut(n);
         let (fy, fm) = rest.split_at_mut(n);
         let g = self.cfg.gravity;
         let bp = &self.bp;
-        let forces = &self.forces;
-        let wall_forces = &self.wall_forces;
+        let pair_fm = &self.pair_fm;
+        let wall_fm = &self.wall_fm;
         fx.par_iter_mut()
             .zip(fy.par_iter_mut().zip(fm.par_iter_mut()))
             .enumerate()
             .with_min_len(MIN_LEN)
             .for_each(|(k, (fx, (fy, fm)))| {
-                let mut f = Vec2::zeros();
-                let mut m = 0.0;
+                // Force on i is −f_j, on j it is +f_j: the sign is 2·role − 1.
+                let (mut sx, mut sy, mut m) = (0.0, 0.0, 0.0);
                 for (p, role) in bp.incident(k) {
-                    if let Some(c) = &forces[p] {
-                        if role == 0 {
-                            f -= c.force_on_j;
-                            m += c.moment_on_i;
-                        } else {
-                            f += c.force_on_j;
-                            m += c.moment_on_j;
-                        }
-                    }
+                    let c = &pair_fm[p];
+                    let sign = if role == 0 { -1.0 } else { 1.0 };
+                    sx += sign * c[0];
+                    sy += sign * c[1];
+                    m += c[2 + role as usize];
                 }
-                for e in bp.wall_range(k) {
-                    if let Some(c) = &wall_forces[e] {
-                        f -= c.force_on_j;
-                        m += c.moment_on_i;
-                    }
+                for c in &wall_fm[bp.wall_range(k)] {
+                    sx -= c[0];
+                    sy -= c[1];
+                    m += c[2];
                 }
                 let mk = parts.mass[k];
-                *fx = f.x + mk * g.x;
-                *fy = f.y + mk * g.y;
+                *fx = sx + mk * g.x;
+                *fy = sy + mk * g.y;
                 *fm = m;
             });
         let t3 = Instant::now();

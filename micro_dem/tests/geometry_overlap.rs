@@ -326,7 +326,13 @@ fn containment_gives_the_inner_area() {
         for (x, y) in [(&big, &small), (&small, &big)] {
             let d = overlap_detailed(x.vertices(), y.vertices()).unwrap();
             assert_eq!(d.crossings, 0);
-            assert!((d.overlap.area - small.area()).abs() <= 1e-13 * small.area());
+            assert!(
+                (d.overlap.area - small.area()).abs() <= 1e-13 * small.area(),
+                "{} vs {} (rel {:e})",
+                d.overlap.area,
+                small.area(),
+                (d.overlap.area - small.area()).abs() / small.area()
+            );
             assert!((d.overlap.centroid - small.centroid()).norm() <= 1e-12);
             assert!((d.overlap.contact_point() - small.centroid()).norm() <= 1e-12);
             // n from the centroid of the first polygon to the second's.

@@ -182,25 +182,32 @@ impl BroadPhase {
         if self.builds == 0 || x.len() != self.ref_x.len() || walls.len() != self.wall_ref.len() {
             return true;
         }
-        let (mut d1, mut d2) = (0.0_f64, 0.0_f64);
-        for i in 0..x.len() {
-            let d = (x[i] - self.ref_x[i]).hypot(y[i] - self.ref_y[i]);
-            if !d.is_finite() {
-                return true;
+        // The two largest squared displacements (a square root only for them); a
+        // non-finite position compares false below and forces a rebuild.
+        let (mut q1, mut q2) = (0.0_f64, 0.0_f64);
+        let mut finite = true;
+        for ((x, y), (rx, ry)) in x.iter().zip(y).zip(self.ref_x.iter().zip(&self.ref_y)) {
+            let (dx, dy) = (x - rx, y - ry);
+            let q = dx * dx + dy * dy;
+            finite &= q.is_finite();
+            if q > q2 {
+                if q > q1 {
+                    q2 = q1;
+                    q1 = q;
+                } else {
+                    q2 = q;
+                }
             }
-            if d > d1 {
-                d2 = d1;
-                d1 = d;
-            } else if d > d2 {
-                d2 = d;
-            }
+        }
+        if !finite {
+            return true;
         }
         let dw = walls
             .iter()
             .zip(&self.wall_ref)
             .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
             .fold(0.0_f64, f64::max);
-        d1 + d2.max(dw) > self.skin
+        q1.sqrt() + q2.sqrt().max(dw) > self.skin
     }
 
     /// Rebuilds the lists for centroids (x, y), circumradii `r`, wall boxes `wall_boxes` with

@@ -121,6 +121,28 @@ impl ContactLaw {
     /// Evaluates (3.1)–(3.3) for the overlap `ov` of particles i and j (see the module doc).
     #[inline]
     pub fn force(&self, ov: &Overlap, i: &Body, j: &Body) -> ContactForce {
+        let pair = PairConstants::of(i, j);
+        self.force_with(
+            ov,
+            &Kinematics::of(i),
+            &Kinematics::of(j),
+            pair.m_eff,
+            pair.inv_dc,
+        )
+    }
+
+    /// [`Self::force`] with the pair's constants of (3.3) given: m_eff and 1/d^c (a pair keeps
+    /// them while it is listed, so the sim computes them once per neighbour-list build).
+    /// Bitwise the same as [`Self::force`] with the same constants.
+    #[inline]
+    pub fn force_with(
+        &self,
+        ov: &Overlap,
+        i: &Kinematics,
+        j: &Kinematics,
+        m_eff: f64,
+        inv_dc: f64,
+    ) -> ContactForce {
         let c = 0.5 * (ov.p1 + ov.p2);
         let chord = ov.p2 - ov.p1;
         let len = chord.norm();
@@ -143,8 +165,6 @@ impl ContactLaw {
         let vn = vrel.dot(&n);
         let vt = vrel.dot(&t);
 
-        let m_eff = effective_mass(i.mass, j.mass);
-        let inv_dc = 1.0 / i.d + 1.0 / j.d;
         let f_n = self.e_p * ov.area * inv_dc - m_eff * self.gamma_n * vn;
         let f_t_mag = (m_eff * self.gamma_t * vt.abs()).min(self.mu * f_n.abs());
         let f_t = if vt > 0.0 {
@@ -172,6 +192,53 @@ impl ContactLaw {
             net.abs() <= 1e-9 * (f.norm() * (ai.norm() + aj.norm())).max(f64::MIN_POSITIVE)
         });
         out
+    }
+}
+
+/// Where a body is and how it moves: what the contact law needs of it every step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kinematics {
+    /// Centre of mass.
+    pub x: Vec2,
+    /// Velocity of the centre of mass.
+    pub v: Vec2,
+    /// Angular velocity (rad/s, counter-clockwise positive).
+    pub omega: f64,
+}
+
+impl Kinematics {
+    /// The kinematics of a [`Body`].
+    #[inline]
+    pub fn of(b: &Body) -> Self {
+        Kinematics {
+            x: b.x,
+            v: b.v,
+            omega: b.omega,
+        }
+    }
+}
+
+/// The constants of a pair in (3.2)–(3.3): m_eff and 1/d^c = 1/d_i + 1/d_j.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairConstants {
+    pub m_eff: f64,
+    pub inv_dc: f64,
+}
+
+impl PairConstants {
+    /// The constants of bodies i and j (walls: infinite mass and diameter).
+    #[inline]
+    pub fn of(i: &Body, j: &Body) -> Self {
+        Self::from_parts(i.mass, i.d, j.mass, j.d)
+    }
+
+    /// The constants from the masses and equivalent diameters.
+    #[inline]
+    pub fn from_parts(mi: f64, di: f64, mj: f64, dj: f64) -> Self {
+        PairConstants {
+            m_eff: effective_mass(mi, mj),
+            inv_dc: 1.0 / di + 1.0 / dj,
+        }
     }
 }
 

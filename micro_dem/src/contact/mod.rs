@@ -3,6 +3,5 @@
 
 pub mod broad_phase;
 pub mod law;
-pub mod narrow;
 
-pub use law::{Body, ContactForce, ContactLaw, ContactLawError};
+pub use law::{Body, ContactForce, ContactLaw, ContactLawError, Kinematics, PairConstants};

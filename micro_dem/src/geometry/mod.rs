@@ -5,7 +5,10 @@
 mod overlap;
 mod polygon;
 
-pub use overlap::{Overlap, OverlapDetail, overlap, overlap_bounded, overlap_detailed};
+pub use overlap::{
+    Overlap, OverlapDetail, OverlapScratch, overlap, overlap_bounded, overlap_detailed,
+    overlap_detailed_with, overlap_with,
+};
 pub use polygon::{Polygon, convex_hull, cross, perp};
 pub use polygon::{
     bbox as bounding_box, centroid_of as polygon_centroid, signed_area as polygon_area,

@@ -3,10 +3,15 @@
 //! cross. This is the hot kernel of the DEM: it works on fixed-capacity stack buffers and never
 //! allocates.
 //!
+//! This is the only overlap kernel: the sim's narrow phase calls [`overlap_with`] with the
+//! bounding boxes it computes once per particle and step and a scratch buffer per rayon task,
+//! everything else calls [`overlap`]; both give bitwise the same result.
+//!
 //! # Algorithm
 //! Sutherland–Hodgman clipping of `a` by the edge lines of `b`, in a local frame centred on the
 //! overlap of the two bounding boxes (so that the result does not lose digits to the distance of
-//! the particles from the origin). Every edge of the clipped polygon carries a label: the edge of
+//! the particles from the origin), on struct-of-arrays rings; only the edges of `b` near `a`
+//! cost a pass (see `clip` for the culling, none of which changes a result). Every edge of the clipped polygon carries a label: the edge of
 //! `a` or of `b` it lies on. The overlap boundary is therefore a cycle of *a-chains* and
 //! *b-chains*; the vertices where the label switches from one polygon to the other are exactly
 //! the points where the two boundaries cross.
@@ -50,12 +55,9 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over paired arrays read clearer here
 
-use super::polygon::{bbox, centroid_of, cross, perp, signed_area};
+use super::polygon::{bbox, centroid_of, perp, signed_area};
 use super::{MAX_VERTICES, Vec2};
 
-/// Capacity of the clipping buffers: an intersection of convex polygons with n and m vertices
-/// has at most n + m vertices.
-const CAP: usize = 2 * MAX_VERTICES + 2;
 /// Labels ≥ this are edges of `b`.
 const B: u8 = MAX_VERTICES as u8;
 /// Flag on a label: the edge lies on the boundaries of both polygons.
@@ -91,6 +93,7 @@ pub struct OverlapDetail {
     pub vertices: usize,
 }
 
+
 /// Exact intersection of two convex counter-clockwise polygons given in the world frame; `None`
 /// if they do not overlap (area 0, including touching). No heap allocation.
 ///
@@ -101,41 +104,11 @@ pub fn overlap(a: &[Vec2], b: &[Vec2]) -> Option<Overlap> {
     overlap_detailed(a, b).map(|d| d.overlap)
 }
 
-/// A clipped polygon in borrowed fixed buffers: local vertices and, per vertex, the label of
-/// its outgoing edge. (Plain local arrays: a struct holding them would be built and then
-/// copied into place on every call.)
-struct Ring<'a> {
-    p: &'a mut [Vec2],
-    l: &'a mut [u8],
-    n: usize,
-}
-
-impl Ring<'_> {
-    #[inline(always)]
-    fn push(&mut self, p: Vec2, l: u8) {
-        self.p[self.n] = p;
-        self.l[self.n] = l;
-        self.n += 1;
-    }
-}
-
-/// Ring capacity for the common case (Voronoi cells of up to a dozen vertices, walls): small
-/// buffers keep the per-call stack initialisation cheap.
-const SMALL: usize = 24;
-/// A constant zero (`Vec2::zeros()` is not `const`, and an array repeat of it is built on the
-/// stack and then copied).
-const ZERO: Vec2 = Vec2::new(0.0, 0.0);
-
 /// As [`overlap`], with the number of boundary crossings and the overlap polygon's vertex count.
 pub fn overlap_detailed(a: &[Vec2], b: &[Vec2]) -> Option<OverlapDetail> {
-    let (alo, ahi) = bbox(a);
-    let (blo, bhi) = bbox(b);
-    overlap_detailed_bounded(
-        a,
-        [alo.x, alo.y, ahi.x, ahi.y],
-        b,
-        [blo.x, blo.y, bhi.x, bhi.y],
-    )
+    let ab = bounds(a);
+    let bb = bounds(b);
+    overlap_detailed_with(&mut OverlapScratch::default(), a, &ab, b, &bb)
 }
 
 /// As [`overlap`], for a caller that already has the bounding boxes `[x_min, y_min, x_max,
@@ -148,14 +121,31 @@ pub fn overlap_bounded(
     b: &[Vec2],
     b_box: &[f64; 4],
 ) -> Option<Overlap> {
-    overlap_detailed_bounded(a, *a_box, b, *b_box).map(|d| d.overlap)
+    overlap_with(&mut OverlapScratch::default(), a, a_box, b, b_box)
 }
 
-fn overlap_detailed_bounded(
+/// [`overlap_bounded`] with caller-provided working memory (the sim keeps one per rayon
+/// task, so that a call does not even clear its buffers). Bitwise the same result as
+/// [`overlap`]: the scratch only holds intermediate values.
+#[inline]
+pub fn overlap_with(
+    scratch: &mut OverlapScratch,
     a: &[Vec2],
-    ab: [f64; 4],
+    a_box: &[f64; 4],
     b: &[Vec2],
-    bb: [f64; 4],
+    b_box: &[f64; 4],
+) -> Option<Overlap> {
+    overlap_detailed_with(scratch, a, a_box, b, b_box).map(|d| d.overlap)
+}
+
+/// [`overlap_detailed`] with given bounding boxes and working memory.
+#[inline]
+pub fn overlap_detailed_with(
+    scratch: &mut OverlapScratch,
+    a: &[Vec2],
+    a_box: &[f64; 4],
+    b: &[Vec2],
+    b_box: &[f64; 4],
 ) -> Option<OverlapDetail> {
     let (n, m) = (a.len(), b.len());
     assert!(
@@ -165,133 +155,266 @@ fn overlap_detailed_bounded(
     if n < 3 || m < 3 {
         return None;
     }
-    // Exact arithmetic never needs more than n + m vertices; round-off on nearly collinear
-    // edges can add a few (sign flips of the side test), in which case the pass reports it and
-    // the next larger buffer is used. None of this allocates.
-    let small = if n + m <= SMALL {
-        overlap_in::<SMALL>(a, ab, b, bb)
+    // Clip the smaller polygon by the larger one: its own vertices then stay exact and the
+    // crossing points lie on its short edges (a cell inside a large cell, or against a wall,
+    // keeps full relative precision). The choice depends only on the two boxes, with a
+    // symmetric tie-break, so overlap(b, a) runs the same arithmetic as overlap(a, b) and is
+    // its exact mirror image: the same area and centroid, P1 and P2 swapped.
+    let swap = subject_first(b_box, a_box);
+    let (s, sb, c, cb) = if swap {
+        (b, b_box, a, a_box)
     } else {
-        Err(Overflow)
+        (a, a_box, b, b_box)
     };
-    match small {
+    let r = match clip(&mut scratch.rings, &mut scratch.b, s, sb, c, cb) {
         Ok(r) => r,
-        Err(Overflow) => match overlap_in::<CAP>(a, ab, b, bb) {
-            Ok(r) => r,
-            Err(Overflow) => overlap_in::<BIG>(a, ab, b, bb).unwrap_or_else(|_| {
-                debug_assert!(false, "overlap: clip buffer overflow beyond {BIG}");
-                None
-            }),
-        },
+        Err(Overflow) => overflowed(&mut scratch.b, s, sb, c, cb),
+    };
+    if swap {
+        r.map(|mut d| {
+            std::mem::swap(&mut d.overlap.p1, &mut d.overlap.p2);
+            d
+        })
+    } else {
+        r
     }
 }
+
+/// Whether the polygon with box `p` rather than the one with box `q` is clipped: the one whose
+/// box has the smaller half-perimeter, ties broken by the box corner (x_min, then y_min).
+#[inline(always)]
+fn subject_first(p: &[f64; 4], q: &[f64; 4]) -> bool {
+    let hp = (p[2] - p[0]) + (p[3] - p[1]);
+    let hq = (q[2] - q[0]) + (q[3] - q[1]);
+    hp < hq || (hp == hq && (p[0] < q[0] || (p[0] == q[0] && p[1] < q[1])))
+}
+
+/// The last-resort pass with the largest rings (module doc of [`clip`]); out of line, so that
+/// its stack buffers cost nothing on the common path.
+#[cold]
+#[inline(never)]
+fn overflowed(
+    bl: &mut BLocal,
+    a: &[Vec2],
+    a_box: &[f64; 4],
+    b: &[Vec2],
+    b_box: &[f64; 4],
+) -> Option<OverlapDetail> {
+    let mut big = Rings::<BIG>::default();
+    clip(&mut big, bl, a, a_box, b, b_box).unwrap_or_else(|_| {
+        debug_assert!(false, "overlap: clip buffer overflow beyond {BIG}");
+        None
+    })
+}
+
+/// Bounding box `[x_min, y_min, x_max, y_max]` of a vertex list.
+#[inline]
+fn bounds(v: &[Vec2]) -> [f64; 4] {
+    let (lo, hi) = bbox(v);
+    [lo.x, lo.y, hi.x, hi.y]
+}
+
+/// Ring capacity of the scratch: an intersection of convex polygons with n and m vertices
+/// has at most n + m vertices (plus one slot for closing the ring); round-off on nearly
+/// collinear edges can add a few, reported as [`Overflow`] and redone with [`BIG`].
+const CAP: usize = 2 * MAX_VERTICES + 2;
+/// The last-resort capacity (round-off growth on near-degenerate inputs).
+const BIG: usize = 4 * MAX_VERTICES + 2;
 
 /// A clip pass would have written past the ring capacity.
 struct Overflow;
 
-/// The last-resort capacity (round-off growth on near-degenerate inputs).
-const BIG: usize = 4 * MAX_VERTICES + 2;
+/// A clipped polygon in the local frame, struct of arrays: coordinates and, per vertex, the
+/// label of its outgoing edge.
+#[derive(Clone)]
+struct Ring<const C: usize> {
+    x: [f64; C],
+    y: [f64; C],
+    l: [u8; C],
+    n: usize,
+}
 
+impl<const C: usize> Default for Ring<C> {
+    fn default() -> Self {
+        Ring {
+            x: [0.0; C],
+            y: [0.0; C],
+            l: [0; C],
+            n: 0,
+        }
+    }
+}
+
+/// The two rings a clip pass reads from and writes to, and the side values of a pass.
+#[derive(Clone)]
+struct Rings<const C: usize> {
+    ra: Ring<C>,
+    rb: Ring<C>,
+    side: [f64; C],
+}
+
+impl<const C: usize> Default for Rings<C> {
+    fn default() -> Self {
+        Rings {
+            ra: Ring::default(),
+            rb: Ring::default(),
+            side: [0.0; C],
+        }
+    }
+}
+
+/// `b` in the local frame, closed (vertex m = vertex 0).
+#[derive(Clone)]
+struct BLocal {
+    x: [f64; MAX_VERTICES + 1],
+    y: [f64; MAX_VERTICES + 1],
+}
+
+impl Default for BLocal {
+    fn default() -> Self {
+        BLocal {
+            x: [0.0; MAX_VERTICES + 1],
+            y: [0.0; MAX_VERTICES + 1],
+        }
+    }
+}
+
+/// Working memory of the overlap kernel (about 3 KB), reusable across calls: see
+/// [`overlap_with`].
+#[derive(Clone, Default)]
+pub struct OverlapScratch {
+    rings: Rings<CAP>,
+    b: BLocal,
+}
+
+/// The kernel: Sutherland–Hodgman clipping of `a` by the edge lines of `b` in the local frame
+/// centred on the overlap of the bounding boxes (module doc), on struct-of-arrays rings.
+///
+/// Cost-cutting that never changes a result:
+/// * the bounding boxes reject most disjoint pairs before any vertex is touched;
+/// * an edge line of `b` that misses the bounding disc of `a` either leaves all of `a` inside
+///   (the pass would change nothing: skipped) or all of it outside (disjoint: `None`), so only
+///   the one to three edges of `b` near the contact cost a pass; the disc is the circumcircle
+///   of `a`'s box, enlarged by 1e-9 so that round-off cannot make the test wrong;
+/// * clipping starts at the edge of `b` that faces `a` (the one whose line the centre of a's
+///   disc lies farthest outside of, or least inside): for pressed neighbours it cuts `a` down
+///   to the thin overlap at once, so later passes see few vertices, and for separated pairs it
+///   finds the separation in the first pass;
+/// * a pass whose side values are all ≥ 0 writes nothing; a convex ring is cut at most twice,
+///   so the ring capacity is checked only when round-off could exceed it.
+///
+/// The rare outcomes (shared edges, four or more crossings, containment) are finished by
+/// [`rare_shear_line`].
 #[inline(always)]
-fn overlap_in<const C: usize>(
+fn clip<const C: usize>(
+    w: &mut Rings<C>,
+    bl: &mut BLocal,
     a: &[Vec2],
-    ab: [f64; 4],
+    ab: &[f64; 4],
     b: &[Vec2],
-    bb: [f64; 4],
+    bb: &[f64; 4],
 ) -> Result<Option<OverlapDetail>, Overflow> {
-    let m = b.len();
-    let lo = Vec2::new(ab[0].max(bb[0]), ab[1].max(bb[1]));
-    let hi = Vec2::new(ab[2].min(bb[2]), ab[3].min(bb[3]));
-    if !(lo.x < hi.x && lo.y < hi.y) {
+    let (n, m) = (a.len(), b.len());
+    // Plain comparisons (the boxes are finite): `f64::max` handles NaN at a cost.
+    let lo_x = if ab[0] > bb[0] { ab[0] } else { bb[0] };
+    let lo_y = if ab[1] > bb[1] { ab[1] } else { bb[1] };
+    let hi_x = if ab[2] < bb[2] { ab[2] } else { bb[2] };
+    let hi_y = if ab[3] < bb[3] { ab[3] } else { bb[3] };
+    if !(lo_x < hi_x && lo_y < hi_y) {
         return Ok(None);
     }
-    let o = 0.5 * (lo + hi);
-    // Bounding disc of `a` (its box's circumcircle), in the local frame: an edge line of `b`
-    // that misses it either leaves all of `a` inside (the pass would change nothing) or all of
-    // it outside (disjoint), so only the one to three edges of `b` near the contact cost a
-    // clipping pass. The margin 1e-9 keeps the test conservative against round-off, so the
-    // culling never changes a result.
-    let ca = Vec2::new(0.5 * (ab[0] + ab[2]), 0.5 * (ab[1] + ab[3])) - o;
-    let ra2 = 0.25 * ((ab[2] - ab[0]).powi(2) + (ab[3] - ab[1]).powi(2)) * (1.0 + 1e-9);
-    // Clipping starts at the edge of `b` that faces `a` (outward normal closest to the
-    // direction from b's box centre to a's): for pressed neighbours it cuts `a` down to the
-    // thin overlap at once, and for separated pairs it finds the separation in the first pass.
-    let toward_a = Vec2::new(
-        (ab[0] + ab[2]) - (bb[0] + bb[2]),
-        (ab[1] + ab[3]) - (bb[1] + bb[3]),
-    );
-    let mut skip: u32 = 0;
+    let (ox, oy) = (0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y));
+    let o = Vec2::new(ox, oy);
+    // Bounding disc of `a` in the local frame.
+    let cax = 0.5 * (ab[0] + ab[2]) - ox;
+    let cay = 0.5 * (ab[1] + ab[3]) - oy;
+    let (wa, ha) = (ab[2] - ab[0], ab[3] - ab[1]);
+    let ra2 = 0.25 * (wa * wa + ha * ha) * (1.0 + 1e-9);
+
+    // b in the local frame (closed), the edges that need a pass, and the edge facing a.
+    let (bxs, bys) = (&mut bl.x[..=m], &mut bl.y[..=m]);
+    let (mut qx, mut qy) = (b[0].x - ox, b[0].y - oy);
+    bxs[0] = qx;
+    bys[0] = qy;
+    let mut active: u64 = 0;
     let mut first = 0;
-    // The score −n_out·toward_a is compared as the signed square f|f|/|e|² by
-    // cross-multiplication (no square root or division in this loop).
-    let (mut best_num, mut best_den) = (f64::NEG_INFINITY, 1.0);
+    let mut best = f64::INFINITY;
     for k in 0..m {
-        let q0 = b[k] - o;
-        let e = (b[if k + 1 == m { 0 } else { k + 1 }] - o) - q0;
-        let sc = cross(e, ca - q0);
-        if sc * sc > ra2 * e.norm_squared() {
+        let (rx, ry) = if k + 1 < m {
+            (b[k + 1].x - ox, b[k + 1].y - oy)
+        } else {
+            (bxs[0], bys[0])
+        };
+        bxs[k + 1] = rx;
+        bys[k + 1] = ry;
+        let (ex, ey) = (rx - qx, ry - qy);
+        // sc = e × (c_a − q): the signed distance of a's disc centre from the edge line,
+        // times |e|.
+        let sc = ex * (cay - qy) - ey * (cax - qx);
+        if sc * sc > ra2 * (ex * ex + ey * ey) {
             if sc < 0.0 {
                 return Ok(None);
             }
-            skip |= 1 << k;
+        } else {
+            active |= 1 << k;
         }
-        let f = e.y * toward_a.x - e.x * toward_a.y;
-        let (num, den) = (f * f.abs(), e.norm_squared());
-        if num * best_den > best_num * den {
-            best_num = num;
-            best_den = den;
+        // The edge facing a: the one its disc centre lies most outside of (measured in units
+        // of the edge lengths, which are alike; only the clipping order depends on it).
+        if sc < best {
+            best = sc;
             first = k;
         }
+        (qx, qy) = (rx, ry);
     }
-
-    let (mut pa, mut la) = ([ZERO; C], [0u8; C]);
-    let (mut pb, mut lb) = ([ZERO; C], [0u8; C]);
-    let mut ring_a = Ring {
-        p: &mut pa,
-        l: &mut la,
-        n: 0,
+    // The active edges in clipping order: bit j is edge (first + j) mod m.
+    let mut order = if first == 0 {
+        active
+    } else {
+        ((active >> first) | (active << (m - first))) & ((1u64 << m) - 1)
     };
-    for (k, p) in a.iter().enumerate() {
-        ring_a.push(p - o, k as u8);
+
+    let Rings { ra, rb, side } = w;
+    let (mut cur, mut nxt) = (ra, rb);
+    for (((x, y), l), (k, p)) in cur.x[..n]
+        .iter_mut()
+        .zip(&mut cur.y[..n])
+        .zip(&mut cur.l[..n])
+        .zip(a.iter().enumerate())
+    {
+        *x = p.x - ox;
+        *y = p.y - oy;
+        *l = k as u8;
     }
-    let mut ring_b = Ring {
-        p: &mut pb,
-        l: &mut lb,
-        n: 0,
-    };
-    let mut in_a = true;
-    let mut side = [0.0f64; C];
+    cur.n = n;
 
-    for step in 0..m {
-        let k = if first + step >= m {
-            first + step - m
+    while order != 0 {
+        let j = order.trailing_zeros() as usize;
+        order &= order - 1;
+        let k = if first + j >= m {
+            first + j - m
         } else {
-            first + step
+            first + j
         };
-        if skip & (1 << k) != 0 {
-            continue;
+        let (qx, qy) = (bxs[k], bys[k]);
+        let (ex, ey) = (bxs[k + 1] - qx, bys[k + 1] - qy);
+        let cn = cur.n;
+        let mut mn = f64::INFINITY;
+        let mut mx = f64::NEG_INFINITY;
+        {
+            let (xs, ys, sd) = (&cur.x[..cn], &cur.y[..cn], &mut side[..cn]);
+            for i in 0..cn {
+                let s = ex * (ys[i] - qy) - ey * (xs[i] - qx);
+                sd[i] = s;
+                mn = if s < mn { s } else { mn };
+                mx = if s > mx { s } else { mx };
+            }
         }
-        let (cur, nxt) = if in_a {
-            (&mut ring_a, &mut ring_b)
-        } else {
-            (&mut ring_b, &mut ring_a)
-        };
-        let q0 = b[k] - o;
-        let e = (b[if k + 1 == m { 0 } else { k + 1 }] - o) - q0;
-        let mut all_in = true;
-        let mut any_in = false;
-        let mut any_on = false;
-        for i in 0..cur.n {
-            let s = cross(e, cur.p[i] - q0);
-            side[i] = s;
-            all_in &= s >= 0.0;
-            any_in |= s > 0.0;
-            any_on |= s == 0.0;
-        }
-        if all_in {
-            if any_on {
-                // An edge of `a` lying on this edge line of `b`: mark it as shared.
-                for i in 0..cur.n {
-                    let j = if i + 1 == cur.n { 0 } else { i + 1 };
+        if mn >= 0.0 {
+            if mn == 0.0 {
+                // An edge of the ring lying on this edge line of `b`: shared by both
+                // boundaries.
+                for i in 0..cn {
+                    let j = if i + 1 == cn { 0 } else { i + 1 };
                     if side[i] == 0.0 && side[j] == 0.0 {
                         cur.l[i] |= SHARED;
                     }
@@ -299,111 +422,129 @@ fn overlap_in<const C: usize>(
             }
             continue;
         }
-        if !any_in {
+        if mx <= 0.0 {
             return Ok(None);
         }
-        // A convex ring is cut at most twice; only round-off on nearly collinear edges can
-        // make more sign flips. The output (kept vertices plus crossings) is at most 2·n, so
-        // it is counted only when that could exceed the capacity.
-        if 2 * cur.n > C {
+        // Output = kept vertices + crossing points ≤ cn + (runs of outside vertices) ≤ 1.5 cn,
+        // and one more slot closes the ring; count exactly only if that could overflow.
+        if cn + cn / 2 + 1 >= C {
             let mut out = 0;
-            for i in 0..cur.n {
-                let j = if i + 1 == cur.n { 0 } else { i + 1 };
+            for i in 0..cn {
+                let j = if i + 1 == cn { 0 } else { i + 1 };
                 out += usize::from(side[i] >= 0.0)
                     + usize::from(
                         (side[i] > 0.0 && side[j] < 0.0) || (side[i] < 0.0 && side[j] > 0.0),
                     );
             }
-            if out > C {
+            if out + 1 > C || cn + 1 > C {
                 return Err(Overflow);
             }
         }
+        // Close the ring (slot cn = slot 0) so that every edge is (i, i + 1).
+        side[cn] = side[0];
+        cur.x[cn] = cur.x[0];
+        cur.y[cn] = cur.y[0];
         let lab = B + k as u8;
-        nxt.n = 0;
-        for i in 0..cur.n {
-            let j = if i + 1 == cur.n { 0 } else { i + 1 };
-            let (sp, sq) = (side[i], side[j]);
-            let (p, q) = (cur.p[i], cur.p[j]);
-            if sp > 0.0 {
-                nxt.push(p, cur.l[i]);
-                if sq < 0.0 {
-                    nxt.push(p + (sp / (sp - sq)) * (q - p), lab);
+        let mut ko = 0;
+        {
+            let (xs, ys, ls, sd) = (
+                &cur.x[..=cn],
+                &cur.y[..=cn],
+                &cur.l[..cn],
+                &side[..=cn],
+            );
+            let (nx, ny, nl) = (&mut nxt.x, &mut nxt.y, &mut nxt.l);
+            for i in 0..cn {
+                let (sp, sq) = (sd[i], sd[i + 1]);
+                let (px, py) = (xs[i], ys[i]);
+                let li = ls[i];
+                if sp > 0.0 {
+                    nx[ko] = px;
+                    ny[ko] = py;
+                    nl[ko] = li;
+                    ko += 1;
+                    if sq < 0.0 {
+                        let (x, y) = crossing(px, py, sp, xs[i + 1], ys[i + 1], sq);
+                        nx[ko] = x;
+                        ny[ko] = y;
+                        nl[ko] = lab;
+                        ko += 1;
+                    }
+                } else if sp == 0.0 {
+                    // p is on the clip line: it leaves along the line if the edge goes
+                    // outside; an edge along the line is shared by both boundaries.
+                    nx[ko] = px;
+                    ny[ko] = py;
+                    nl[ko] = if sq < 0.0 {
+                        lab
+                    } else if sq == 0.0 {
+                        li | SHARED
+                    } else {
+                        li
+                    };
+                    ko += 1;
+                } else if sq > 0.0 {
+                    let (x, y) = crossing(px, py, sp, xs[i + 1], ys[i + 1], sq);
+                    nx[ko] = x;
+                    ny[ko] = y;
+                    nl[ko] = li;
+                    ko += 1;
                 }
-            } else if sp == 0.0 {
-                // p is on the clip line: it leaves along the line if the edge goes outside;
-                // an edge along the line is shared by both boundaries.
-                let l = if sq < 0.0 {
-                    lab
-                } else if sq == 0.0 {
-                    cur.l[i] | SHARED
-                } else {
-                    cur.l[i]
-                };
-                nxt.push(p, l);
-            } else if sq > 0.0 {
-                nxt.push(p + (sp / (sp - sq)) * (q - p), cur.l[i]);
             }
         }
-        in_a = !in_a;
-        if nxt.n < 3 {
+        nxt.n = ko;
+        std::mem::swap(&mut cur, &mut nxt);
+        if ko < 3 {
             return Ok(None);
         }
     }
 
-    let cur = if in_a { &ring_a } else { &ring_b };
-    let v = &cur.p[..cur.n];
-    let area = signed_area(v);
+    // Shoelace area and centroid relative to the first vertex (as `polygon::signed_area`
+    // and `polygon::centroid_of` do).
+    let nv = cur.n;
+    let (x0, y0) = (cur.x[0], cur.y[0]);
+    let mut a2 = 0.0;
+    let mut sx = 0.0;
+    let mut sy = 0.0;
+    for k in 1..nv - 1 {
+        let (px, py) = (cur.x[k] - x0, cur.y[k] - y0);
+        let (qx, qy) = (cur.x[k + 1] - x0, cur.y[k + 1] - y0);
+        let c = px * qy - py * qx;
+        a2 += c;
+        sx += (px + qx) * c;
+        sy += (py + qy) * c;
+    }
+    let area = 0.5 * a2;
     if area <= 0.0 || !area.is_finite() {
         return Ok(None);
     }
-    let centroid = centroid_of(v, area);
-    let nv = cur.n;
+    let centroid = Vec2::new(x0 + sx / (6.0 * area), y0 + sy / (6.0 * area));
 
-    // The boundary as chains of `a` and `b`; an edge on both boundaries (collinear edges) is
-    // given to the chains on either side, split at its midpoint where they differ, so that
-    // the rule does not depend on which polygon was clipped (see `resolve_shared`).
-    let any_shared = cur.l[..nv].iter().any(|&l| l & SHARED != 0);
-    let ch = if any_shared {
-        shared_chains(v, &cur.l[..nv])
-    } else {
-        let mut eb = [false; C];
-        for i in 0..nv {
-            eb[i] = cur.l[i] >= B;
-        }
-        chains(v, &eb[..nv])
-    };
-    let Chains {
-        crossings,
-        start,
-        end,
-        mean,
-    } = ch;
-
-    let (p1, p2) = if crossings == 2 && !any_shared {
-        (start, end)
-    } else {
-        let (s, kk, perim) = sums(v, &cur.l[..nv]);
-        let s2 = s.norm_squared();
-        if crossings >= 2 && s2.sqrt() > 1e-9 * perim {
-            let r = mean / crossings as f64;
-            let c = r + ((kk - r.dot(&s)) / s2) * s;
-            (c - 0.5 * s, c + 0.5 * s)
-        } else {
-            let ca = centroid_of_local(a, o);
-            let cb = centroid_of_local(b, o);
-            let d = cb - ca;
-            let nn = if d.norm() > 1e-12 * perim {
-                d.normalize()
+    // The boundary as chains of `a` and `b`: the points where the label class switches are
+    // the crossings. The normal case (two crossings, no shared edge) is finished here.
+    let mut any = 0u8;
+    let mut crossings = 0;
+    let (mut start, mut end) = (ZERO, ZERO);
+    let mut prev_b = cur.l[nv - 1] >= B;
+    for i in 0..nv {
+        let li = cur.l[i];
+        any |= li;
+        let is_b = li >= B;
+        if is_b != prev_b {
+            crossings += 1;
+            if is_b {
+                start = Vec2::new(cur.x[i], cur.y[i]);
             } else {
-                Vec2::new(1.0, 0.0)
-            };
-            // t with e_3 × t = n.
-            let t = -perp(nn);
-            let h = (area / std::f64::consts::PI).sqrt();
-            (centroid - h * t, centroid + h * t)
+                end = Vec2::new(cur.x[i], cur.y[i]);
+            }
         }
+        prev_b = is_b;
+    }
+    let (crossings, p1, p2) = if any & SHARED == 0 && crossings == 2 {
+        (2, start, end)
+    } else {
+        rare_shear_line(&cur.x[..nv], &cur.y[..nv], &cur.l[..nv], area, centroid, a, b, o)
     };
-
     Ok(Some(OverlapDetail {
         overlap: Overlap {
             area,
@@ -415,6 +556,91 @@ fn overlap_in<const C: usize>(
         vertices: nv,
     }))
 }
+
+/// The point where the segment from p (side value `sp`) to q (side value `sq`, of the other
+/// sign) crosses the clip line, interpolated from the end nearer to the line: the
+/// interpolation then moves less than half the segment, so its round-off stays at the size of
+/// that short step (a sliver's crossing points keep their relative position even when the
+/// segment is a thousand million times longer than the sliver is deep), and the same point is
+/// found whichever way the segment is traversed.
+#[inline(always)]
+fn crossing(px: f64, py: f64, sp: f64, qx: f64, qy: f64, sq: f64) -> (f64, f64) {
+    let (ax, ay, sa, bx, by, sb) = if sp.abs() <= sq.abs() {
+        (px, py, sp, qx, qy, sq)
+    } else {
+        (qx, qy, sq, px, py, sp)
+    };
+    let t = sa / (sa - sb);
+    (ax + t * (bx - ax), ay + t * (by - ay))
+}
+
+/// The shear line in the rare cases of the module doc (shared edges, four or more crossings,
+/// containment), in the local frame centred at `o`: returns the crossing count, P1 and P2.
+#[cold]
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn rare_shear_line(
+    x: &[f64],
+    y: &[f64],
+    l: &[u8],
+    area: f64,
+    centroid: Vec2,
+    a: &[Vec2],
+    b: &[Vec2],
+    o: Vec2,
+) -> (usize, Vec2, Vec2) {
+    let nv = x.len();
+    let mut vbuf = [ZERO; BIG];
+    for i in 0..nv {
+        vbuf[i] = Vec2::new(x[i], y[i]);
+    }
+    let v = &vbuf[..nv];
+    // An edge on both boundaries (collinear edges) is given to the chains on either side,
+    // split at its midpoint where they differ, so that the rule does not depend on which
+    // polygon was clipped (see `resolve_shared`).
+    let any_shared = l.iter().any(|&li| li & SHARED != 0);
+    let ch = if any_shared {
+        shared_chains(v, l)
+    } else {
+        let mut eb = [false; BIG];
+        for i in 0..nv {
+            eb[i] = l[i] >= B;
+        }
+        chains(v, &eb[..nv])
+    };
+    let Chains {
+        crossings,
+        start,
+        end,
+        mean,
+    } = ch;
+    if crossings == 2 && !any_shared {
+        return (crossings, start, end);
+    }
+    let (s, kk, perim) = sums(v, l);
+    let s2 = s.norm_squared();
+    if crossings >= 2 && s2.sqrt() > 1e-9 * perim {
+        let r = mean / crossings as f64;
+        let c = r + ((kk - r.dot(&s)) / s2) * s;
+        (crossings, c - 0.5 * s, c + 0.5 * s)
+    } else {
+        let ca = centroid_of_local(a, o);
+        let cb = centroid_of_local(b, o);
+        let d = cb - ca;
+        let nn = if d.norm() > 1e-12 * perim {
+            d.normalize()
+        } else {
+            Vec2::new(1.0, 0.0)
+        };
+        // t with e_3 × t = n.
+        let t = -perp(nn);
+        let h = (area / std::f64::consts::PI).sqrt();
+        (crossings, centroid - h * t, centroid + h * t)
+    }
+}
+
+/// A constant zero (`Vec2::zeros()` is not `const`).
+const ZERO: Vec2 = Vec2::new(0.0, 0.0);
 
 /// Crossing points of a chain boundary: where the class of consecutive edges switches.
 #[derive(Clone, Copy)]
