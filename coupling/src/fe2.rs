@@ -171,13 +171,18 @@ pub fn drive<'a>(
                 s.solve_to(target, 1, |_, _| {})?;
                 let mut br = StepBreaks::default();
                 loop {
-                    let pass = material.break_pass(&mut s.committed).map_err(|e| {
-                        FemError::Numerical {
-                            what: e.0,
-                            location: "break pass".into(),
-                            when: format!("after load step {} at λ = {:.6e}", s.reports.len(), s.lambda),
-                        }
-                    })?;
+                    let pass =
+                        material
+                            .break_pass(&mut s.committed)
+                            .map_err(|e| FemError::Numerical {
+                                what: e.0,
+                                location: "break pass".into(),
+                                when: format!(
+                                    "after load step {} at λ = {:.6e}",
+                                    s.reports.len(),
+                                    s.lambda
+                                ),
+                            })?;
                     if pass.bonds == 0 {
                         break;
                     }
@@ -328,10 +333,8 @@ pub fn rve_grid(material: &RveMaterial, index: usize, state: &RveState) -> Grid 
     for (k, b) in real.model.bonds().iter().enumerate() {
         let base = g.points.len();
         for p in [b.i, b.j] {
-            g.points.push([
-                real.x[p].x + q[3 * p],
-                real.x[p].y + q[3 * p + 1],
-            ]);
+            g.points
+                .push([real.x[p].x + q[3 * p], real.x[p].y + q[3 * p + 1]]);
         }
         g.cells.push((CellType::Line, vec![base, base + 1]));
         fl.push([0.0; 2]);
@@ -381,10 +384,9 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         radius: i.radius,
         factor: i.factor,
     });
-    let mut material = output::with_threads(threads, || {
-        RveMaterial::new(spec, sc.seed, how, weakening)
-    })
-    .map_err(|e| FedemError::input(&name, Some(&format!("rve.{}", e.key)), e.rule))?;
+    let mut material =
+        output::with_threads(threads, || RveMaterial::new(spec, sc.seed, how, weakening))
+            .map_err(|e| FedemError::input(&name, Some(&format!("rve.{}", e.key)), e.rule))?;
     material.breaking = if sc.solver.method == "newton" {
         BreakingMode::Staggered
     } else {
@@ -433,11 +435,11 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
     let mut last_evals = 0u64;
     let delta = problem.top_displacement;
     let write_step = |s: &Solver<'_, RveMaterial>,
-                          mesh_series: &mut Series,
-                          gauss_series: &mut Series,
-                          snap_series: &mut [Series],
-                          snap_points: &mut Vec<usize>,
-                          snapshot: bool|
+                      mesh_series: &mut Series,
+                      gauss_series: &mut Series,
+                      snap_series: &mut [Series],
+                      snap_points: &mut Vec<usize>,
+                      snapshot: bool|
      -> Result<()> {
         let time = s.lambda * delta;
         let mut g = Grid::from_mesh(&s.model.mesh);
@@ -571,7 +573,9 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             )]),
         );
     }
-    summary.extra.insert("element".into(), json!(sc.mesh.element));
+    summary
+        .extra
+        .insert("element".into(), json!(sc.mesh.element));
     summary.extra.insert("steps".into(), Value::Array(per_step));
     match result {
         Ok((s, end)) => {
@@ -601,12 +605,16 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             let broken = broken_bonds(&s.committed);
             summary.counts.steps = Some(s.reports.len() as u64);
             summary.counts.broken_bonds = Some(broken as u64);
-            let (ipk, peak) = curve
-                .y
-                .iter()
-                .copied()
-                .enumerate()
-                .fold((0, f64::NEG_INFINITY), |a, (i, y)| if y > a.1 { (i, y) } else { a });
+            let (ipk, peak) =
+                curve
+                    .y
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .fold(
+                        (0, f64::NEG_INFINITY),
+                        |a, (i, y)| if y > a.1 { (i, y) } else { a },
+                    );
             let dmg: Vec<f64> = s.committed.iter().map(|x| x.out.damage).collect();
             let xs: Vec<[f64; 2]> = s.committed.iter().map(|x| x.out.x).collect();
             let area = gauss_areas(&model);
@@ -618,7 +626,10 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                 ("peak_force", peak),
                 ("peak_top_displacement", curve.x[ipk]),
                 ("final_force", last),
-                ("final_over_peak", if peak > 0.0 { last / peak } else { 0.0 }),
+                (
+                    "final_over_peak",
+                    if peak > 0.0 { last / peak } else { 0.0 },
+                ),
                 ("max_damage", max_damage),
                 ("band_width", band),
                 ("damaged_gauss_points", damaged as f64),
@@ -677,9 +688,10 @@ pub fn gauss_areas(model: &Model) -> Vec<f64> {
         let xs: Vec<[f64; 2]> = e.nodes.iter().map(|&n| model.nodes[n]).collect();
         let sc = macro_fem::element::size_scale(&xs);
         for q in 0..ngp {
-            let a = macro_fem::element::eval_point(&model.etype, &xs, model.rule.points[q], e.id, sc)
-                .map(|pd| model.rule.weights[q] * pd.det_j)
-                .unwrap_or(0.0);
+            let a =
+                macro_fem::element::eval_point(&model.etype, &xs, model.rule.points[q], e.id, sc)
+                    .map(|pd| model.rule.weights[q] * pd.det_j)
+                    .unwrap_or(0.0);
             area.push(a);
         }
     }
@@ -719,7 +731,10 @@ fn damage_map(model: &Model, states: &[RveState], path: &Path) -> Result<()> {
         .iter()
         .enumerate()
         .map(|(k, e)| {
-            let d: f64 = (0..ngp).map(|q| states[k * ngp + q].out.damage).sum::<f64>() / ngp as f64;
+            let d: f64 = (0..ngp)
+                .map(|q| states[k * ngp + q].out.damage)
+                .sum::<f64>()
+                / ngp as f64;
             (
                 e.nodes[..ncorner].iter().map(|&n| model.nodes[n]).collect(),
                 Some(d),

@@ -11,8 +11,8 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use micro_dem::boundary::setup::{Biaxial, BiaxialParams};
 use micro_dem::contact::ContactLaw;
-use micro_dem::geometry::{OverlapScratch, overlap_with};
 use micro_dem::generate::{Region, dense_specimen};
+use micro_dem::geometry::{OverlapScratch, overlap_with};
 use micro_dem::geometry::{Vec2, overlap};
 use micro_dem::integrate::Scheme;
 use micro_dem::sim::{G_PER_CM3, ParticleSet, Sim, SimConfig};

@@ -285,13 +285,20 @@ fn a_pass_is_deterministic_across_thread_counts() {
         })
     };
     let p1 = prepared(1);
-    assert!(p1 == prepared(2), "prepared results differ between 1 and 2 threads");
+    assert!(
+        p1 == prepared(2),
+        "prepared results differ between 1 and 2 threads"
+    );
     for (a, b) in one.iter().zip(&p1) {
         assert_eq!(a.micropolar, b.micropolar);
         for o in [FitOrder::Linear, FitOrder::Cubic] {
             let (ga, gb) = (a.gradient(o).unwrap(), b.gradient(o).unwrap());
             let sc = ga.h.amax().max(1e-3);
-            assert!((ga.h - gb.h).amax() < 1e-10 * sc, "{o}: H {:e}", (ga.h - gb.h).amax());
+            assert!(
+                (ga.h - gb.h).amax() < 1e-10 * sc,
+                "{o}: H {:e}",
+                (ga.h - gb.h).amax()
+            );
             let gs = ga.g_norm().max(1e-6);
             assert!(
                 (ga.g[0] - gb.g[0]).amax().max((ga.g[1] - gb.g[1]).amax()) < 1e-9 * gs,

@@ -481,12 +481,16 @@ impl Layer {
         inter.index(3 * n);
         let radius = size.radius(asm.mean_size());
         let plate_y = |sel: &[bool], top: bool| {
-            (0..n)
-                .filter(|&k| sel[k])
-                .map(|k| self.centres[k].y)
-                .fold(if top { f64::INFINITY } else { f64::NEG_INFINITY }, |a, y| {
+            (0..n).filter(|&k| sel[k]).map(|k| self.centres[k].y).fold(
+                if top {
+                    f64::INFINITY
+                } else {
+                    f64::NEG_INFINITY
+                },
+                |a, y| {
                     if top { a.min(y) } else { a.max(y) }
-                })
+                },
+            )
         };
         let (ylo, yhi) = (plate_y(&self.bottom, false), plate_y(&self.top, true));
         let state = State {

@@ -45,7 +45,10 @@ pub fn coordinates(args: &RveArgs, order: Order) -> Result<[f64; 10]> {
     let bad = |key: &str, rule: String| FedemError::input("<command line>", Some(key), rule);
     for (k, x) in args.h.iter().enumerate() {
         if !x.is_finite() {
-            return Err(bad("--H", format!("component {} is {x}: must be finite", k + 1)));
+            return Err(bad(
+                "--H",
+                format!("component {} is {x}: must be finite", k + 1),
+            ));
         }
     }
     if !args.phi.is_finite() {
@@ -139,7 +142,10 @@ pub fn rve(args: &RveArgs) -> Result<()> {
             [num(resp.t[1][0], "T")?, num(resp.t[1][1], "T")?]
         ]),
     );
-    out.insert("M".into(), json!([num(resp.m[0], "M")?, num(resp.m[1], "M")?]));
+    out.insert(
+        "M".into(),
+        json!([num(resp.m[0], "M")?, num(resp.m[1], "M")?]),
+    );
     if let Some(q) = resp.q {
         let mut qv = Vec::new();
         for qi in &q {

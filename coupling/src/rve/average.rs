@@ -67,16 +67,12 @@ pub fn micropolar_stress(
         centre: Some(real.centroid),
     };
     let mut loads = Loads::default();
-    let avg = micropolar(
-        &real.rve,
-        &real.assembly,
-        &state,
-        &inter,
-        &opts,
-        &mut loads,
-    );
+    let avg = micropolar(&real.rve, &real.assembly, &state, &inter, &opts, &mut loads);
     (
-        [[avg.t[(0, 0)], avg.t[(0, 1)]], [avg.t[(1, 0)], avg.t[(1, 1)]]],
+        [
+            [avg.t[(0, 0)], avg.t[(0, 1)]],
+            [avg.t[(1, 0)], avg.t[(1, 1)]],
+        ],
         [avg.m_bar.x, avg.m_bar.y],
     )
 }

@@ -217,7 +217,10 @@ impl RveMaterial {
         .map_err(|e| {
             self.counters.failures.fetch_add(1, Ordering::Relaxed);
             if std::env::var("FEDEM_DEBUG_DUMP").is_ok() {
-                let txt = format!("{:?}\n{:?}\n{:?}\n{:?}\n", g, committed.config.q, committed.config.broken, committed.config.g);
+                let txt = format!(
+                    "{:?}\n{:?}\n{:?}\n{:?}\n",
+                    g, committed.config.q, committed.config.broken, committed.config.g
+                );
                 std::fs::write(format!("/tmp/rve_fail_{}.txt", gp.index), txt).ok();
             }
             MaterialError(format!("RVE (seed {}): {e}", real.seed))
@@ -242,14 +245,7 @@ impl RveMaterial {
                 resp.m[0],
                 resp.m[1],
             ],
-            strain: [
-                g[0],
-                g[3],
-                g[1] + g[4],
-                g[2] - g[4],
-                g[5],
-                g[6],
-            ],
+            strain: [g[0], g[3], g[1] + g[4], g[2] - g[4], g[5], g[6]],
             energy_density: resp.energy_density,
             fluctuation_norm: resp.fluctuation_norm,
             broken: resp.broken_total,
@@ -359,7 +355,11 @@ impl Material for RveMaterial {
         r.stress[..6].copy_from_slice(&s);
         r.tangent[..36].copy_from_slice(&c);
         r.energy_density = resp.energy_density;
-        if r.stress[..6].iter().chain(&r.tangent[..36]).any(|x| !x.is_finite()) {
+        if r.stress[..6]
+            .iter()
+            .chain(&r.tangent[..36])
+            .any(|x| !x.is_finite())
+        {
             return Err(MaterialError(format!(
                 "RVE (seed {}): non-finite stress or tangent",
                 self.realization(gp.index).seed

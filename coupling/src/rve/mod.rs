@@ -67,10 +67,10 @@ pub use material::{RveMaterial, RveState};
 
 use faer::Mat;
 use micro_dem::bond::beam::{BeamMaterial, BreakingRule};
-use micro_dem::statics::Breaking;
 use micro_dem::generate::{Region, dense_specimen};
 use micro_dem::geometry::Vec2;
 use micro_dem::homogenize::rve::{Assembly, Rve, RveSize};
+use micro_dem::statics::Breaking;
 use micro_dem::statics::{
     BondKinematics, BreakEvent, Constraint, EquilibriumReport, NewtonOptions, Prescribed,
     RelaxOptions, StaticModel, StaticsError, StaticsParams, Workspace,
@@ -703,10 +703,10 @@ pub fn equilibrate_breaking(
     events: &mut Vec<BreakEvent>,
 ) -> Result<(EquilibriumReport, bool), RveFailure> {
     let rhs = real.constraint_rhs(g);
-    let cons = real
-        .constraints
-        .as_ref()
-        .map(|(c, _)| Constraint { c: c.as_ref(), rhs: &rhs });
+    let cons = real.constraints.as_ref().map(|(c, _)| Constraint {
+        c: c.as_ref(),
+        rhs: &rhs,
+    });
     let cons = cons.as_ref();
     let mut ws = Workspace::new(&real.model, &real.pres, cons.map_or(0, |c| c.rows()));
     let mut fallback = false;

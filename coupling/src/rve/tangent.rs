@@ -23,8 +23,8 @@
 use super::average;
 use super::{Configuration, LinearCache, Order, Realization, RveResponse};
 use micro_dem::bond::beam::BeamDeformation;
-use micro_dem::statics::Breaking;
 use micro_dem::geometry::{MAX_VERTICES, Vec2, overlap};
+use micro_dem::statics::Breaking;
 use micro_dem::statics::{
     BreakEvent, Condensed, ElementKind, EquilibriumReport, Sink, Workspace, condense,
 };
@@ -131,7 +131,9 @@ pub fn condensation(real: &Realization, q: &[f64], broken: &[bool]) -> Condensed
         broken,
         &real.pres,
         real.a_p.as_ref(),
-        real.constraints.as_ref().map(|(c, b)| (c.as_ref(), b.as_ref())),
+        real.constraints
+            .as_ref()
+            .map(|(c, b)| (c.as_ref(), b.as_ref())),
         &real.stress_dofs,
         real.a_s.as_ref(),
         &mut ws,
@@ -145,8 +147,18 @@ fn loose_contact(real: &Realization, q: &[f64]) -> bool {
     let mut b = [Vec2::zeros(); MAX_VERTICES];
     real.loose_pairs.iter().any(|&k| {
         let p = model.contact_candidates()[k];
-        let na = model.placed_into(p.i, Vec2::new(q[3 * p.i], q[3 * p.i + 1]), q[3 * p.i + 2], &mut a);
-        let nb = model.placed_into(p.j, Vec2::new(q[3 * p.j], q[3 * p.j + 1]), q[3 * p.j + 2], &mut b);
+        let na = model.placed_into(
+            p.i,
+            Vec2::new(q[3 * p.i], q[3 * p.i + 1]),
+            q[3 * p.i + 2],
+            &mut a,
+        );
+        let nb = model.placed_into(
+            p.j,
+            Vec2::new(q[3 * p.j], q[3 * p.j + 1]),
+            q[3 * p.j + 2],
+            &mut b,
+        );
         overlap(&a[..na], &b[..nb]).is_some()
     })
 }
@@ -286,8 +298,7 @@ pub fn full_response(
     }
     let (t, mm, q) = match real.order {
         Order::Micropolar => {
-            let (t, mm) =
-                average::micropolar_stress(real, &coh, &con, real.contact_factor != 1.0);
+            let (t, mm) = average::micropolar_stress(real, &coh, &con, real.contact_factor != 1.0);
             (t, mm, None)
         }
         Order::Gradient => {

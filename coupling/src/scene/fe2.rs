@@ -299,7 +299,11 @@ impl Validate for Fe2Scene {
         );
         v.in_half_open("solver.stop_fraction", s.stop_fraction, 0.0, 1.0);
         v.positive("solver.max_load_factor", s.max_load_factor);
-        v.check(s.max_iterations >= 1, "solver.max_iterations", "must be ≥ 1");
+        v.check(
+            s.max_iterations >= 1,
+            "solver.max_iterations",
+            "must be ≥ 1",
+        );
         for (k, x) in [
             ("solver.tol_residual", s.tol_residual),
             ("solver.tol_increment", s.tol_increment),

@@ -47,7 +47,10 @@ impl FemScene {
                     "must be > 0 (got {l}); l = 0 is classical elasticity: use model = \"elastic\""
                 ),
             ),
-            None => v.fail("material.l", "required by gradient_elastic (internal length, cm)"),
+            None => v.fail(
+                "material.l",
+                "required by gradient_elastic (internal length, cm)",
+            ),
         }
         v.check(
             m.n == 0.0 && m.l_b == 0.0,

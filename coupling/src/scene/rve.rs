@@ -280,7 +280,10 @@ impl RveSection {
         v.check(
             ["implicit", "relax"].contains(&self.solver.as_str()),
             "rve.solver",
-            format!("must be \"implicit\" or \"relax\" (got \"{}\")", self.solver),
+            format!(
+                "must be \"implicit\" or \"relax\" (got \"{}\")",
+                self.solver
+            ),
         );
         if let Some(r) = &self.realization {
             v.check(
@@ -328,7 +331,11 @@ impl RveSection {
             "rve.relax.tol",
             format!("must lie in (0, 0.01) (got {})", self.relax.tol),
         );
-        v.check(self.relax.max_steps >= 1, "rve.relax.max_steps", "must be ≥ 1");
+        v.check(
+            self.relax.max_steps >= 1,
+            "rve.relax.max_steps",
+            "must be ≥ 1",
+        );
     }
 
     /// The RVE definition (the table must have validated).

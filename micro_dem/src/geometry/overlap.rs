@@ -93,7 +93,6 @@ pub struct OverlapDetail {
     pub vertices: usize,
 }
 
-
 /// Exact intersection of two convex counter-clockwise polygons given in the world frame; `None`
 /// if they do not overlap (area 0, including touching). No heap allocation.
 ///
@@ -447,12 +446,7 @@ fn clip<const C: usize>(
         let lab = B + k as u8;
         let mut ko = 0;
         {
-            let (xs, ys, ls, sd) = (
-                &cur.x[..=cn],
-                &cur.y[..=cn],
-                &cur.l[..cn],
-                &side[..=cn],
-            );
+            let (xs, ys, ls, sd) = (&cur.x[..=cn], &cur.y[..=cn], &cur.l[..cn], &side[..=cn]);
             let (nx, ny, nl) = (&mut nxt.x, &mut nxt.y, &mut nxt.l);
             for i in 0..cn {
                 let (sp, sq) = (sd[i], sd[i + 1]);
@@ -543,7 +537,16 @@ fn clip<const C: usize>(
     let (crossings, p1, p2) = if any & SHARED == 0 && crossings == 2 {
         (2, start, end)
     } else {
-        rare_shear_line(&cur.x[..nv], &cur.y[..nv], &cur.l[..nv], area, centroid, a, b, o)
+        rare_shear_line(
+            &cur.x[..nv],
+            &cur.y[..nv],
+            &cur.l[..nv],
+            area,
+            centroid,
+            a,
+            b,
+            o,
+        )
     };
     Ok(Some(OverlapDetail {
         overlap: Overlap {

@@ -31,10 +31,10 @@
 //! gives the same least-squares solution as [`GradientFitter`] to round-off (a test).
 
 use super::gradient::{FitError, FitOrder, GradientFit, GradientFitter, PairSet};
-use nalgebra::DMatrix;
 use super::micropolar::Loads;
 use super::rve::{Assembly, Rve};
 use super::{State, Vec2};
+use nalgebra::DMatrix;
 use nalgebra::Matrix2;
 
 /// The gradient averages of one RVE at one fit order.
@@ -248,7 +248,18 @@ impl PreparedFit {
         for (r, &j) in rows.iter().enumerate() {
             let s = (x[j] - xb) / rho;
             let (p, q) = (s.x, s.y);
-            let mono = [1.0, p, q, p * p, p * q, q * q, p * p * p, p * p * q, p * q * q, q * q * q];
+            let mono = [
+                1.0,
+                p,
+                q,
+                p * p,
+                p * q,
+                q * q,
+                p * p * p,
+                p * p * q,
+                p * q * q,
+                q * q * q,
+            ];
             for c in 0..m {
                 a[(r, c)] = mono[c];
             }
@@ -296,7 +307,11 @@ impl PreparedFit {
             coef[0][c] = sx;
             coef[1][c] = sy;
         }
-        let (r1, r2, r3) = (self.rho, self.rho * self.rho, self.rho * self.rho * self.rho);
+        let (r1, r2, r3) = (
+            self.rho,
+            self.rho * self.rho,
+            self.rho * self.rho * self.rho,
+        );
         fit.order = self.order;
         fit.pairs = PairSet::Base(self.base_local);
         fit.origin = origin;
@@ -312,7 +327,12 @@ impl PreparedFit {
                 fit.g[i] = Matrix2::new(2.0 * c[3] / r2, c[4] / r2, c[4] / r2, 2.0 * c[5] / r2);
             }
             if m > 6 {
-                fit.k[i] = [6.0 * c[6] / r3, 2.0 * c[7] / r3, 2.0 * c[8] / r3, 6.0 * c[9] / r3];
+                fit.k[i] = [
+                    6.0 * c[6] / r3,
+                    2.0 * c[7] / r3,
+                    2.0 * c[8] / r3,
+                    6.0 * c[9] / r3,
+                ];
             }
         }
         fit.dx.clear();

@@ -26,6 +26,7 @@ pub mod model;
 pub mod newton;
 pub mod relax;
 
+pub use model::{AssemblyStats, ContactCandidate};
 pub use model::{
     BondKinematics, Breaking, ElementKind, ModelError, Sink, StaticBond, StaticModel, StaticsParams,
 };
@@ -33,6 +34,5 @@ pub use newton::{
     BreakEvent, Condensed, Constraint, EquilibriumReport, NewtonOptions, Prescribed, StaticsError,
     Workspace,
 };
-pub use relax::{RelaxOptions, relax};
 pub use newton::{break_one_at_a_time, condense, equilibrate, internal_forces};
-pub use model::{AssemblyStats, ContactCandidate};
+pub use relax::{RelaxOptions, relax};

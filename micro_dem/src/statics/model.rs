@@ -294,14 +294,13 @@ impl StaticModel {
                 return Err(ModelError::Index { index, i, j, n });
             }
             let mat = params.beam.expect("checked above");
-            let beam = Beam::new(&mat, x0[i], x0[j], h, 0.0, 0.0).map_err(|source| {
-                ModelError::Beam {
+            let beam =
+                Beam::new(&mat, x0[i], x0[j], h, 0.0, 0.0).map_err(|source| ModelError::Beam {
                     index,
                     i,
                     j,
                     source,
-                }
-            })?;
+                })?;
             let ends = BeamEnds {
                 x_i: x0[i],
                 phi_i: 0.0,
@@ -570,7 +569,12 @@ impl StaticModel {
     }
 
     /// Central-difference tangent of one contact (module docs).
-    fn contact_tangent(&self, law: &ContactLaw, p: &ContactCandidate, qe: &[f64; 6]) -> Matrix6<f64> {
+    fn contact_tangent(
+        &self,
+        law: &ContactLaw,
+        p: &ContactCandidate,
+        qe: &[f64; 6],
+    ) -> Matrix6<f64> {
         let hx = FD_STEP * 0.5 * (self.d[p.i] + self.d[p.j]);
         let mut k = Matrix6::zeros();
         for c in 0..6 {

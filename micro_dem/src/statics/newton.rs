@@ -42,8 +42,8 @@
 //! `A (K_bb − K_bf K_ff⁻¹ K_fb) A`. It is returned split into the cohesive and the contact
 //! elements' part, which a volume adjustment of the contact stress (8.37) needs.
 
-use super::model::{AssemblyStats, ElementKind, Sink, StaticModel};
 use super::model::Breaking;
+use super::model::{AssemblyStats, ElementKind, Sink, StaticModel};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::perm::PermRef;
@@ -170,9 +170,7 @@ pub enum StaticsError {
     NotConverged { iterations: usize, residual: f64 },
     #[error("non-finite {what} at DOF {dof} (particle {})", dof / 3)]
     NonFinite { what: &'static str, dof: usize },
-    #[error(
-        "avalanche: more than {limit} bond failures in one solve (the increment is too large)"
-    )]
+    #[error("avalanche: more than {limit} bond failures in one solve (the increment is too large)")]
     Avalanche { limit: usize },
 }
 
@@ -403,7 +401,9 @@ impl Gram {
         let rhs = nalgebra::DVector::from_fn(k, |i, _| {
             pres.free().iter().map(|&d| c.c[(i, d)] * r[d]).sum::<f64>()
         });
-        let l = lu.solve(&rhs).unwrap_or_else(|| nalgebra::DVector::zeros(k));
+        let l = lu
+            .solve(&rhs)
+            .unwrap_or_else(|| nalgebra::DVector::zeros(k));
         lambda.copy_from_slice(l.as_slice());
         for &d in pres.free() {
             let mut s = 0.0;
@@ -781,7 +781,9 @@ pub fn condense(
         let elements = &ws.elements;
         let mut a_mut = ws.lu.a.as_mut();
         fill(&mut a_mut, elements);
-        factor_regularized(&mut ws.lu, nf, &mut regularized, |mut a| fill(&mut a, elements));
+        factor_regularized(&mut ws.lu, nf, &mut regularized, |mut a| {
+            fill(&mut a, elements)
+        });
     }
     // Right-hand sides: −K_fp A_p, and B − C_p A_p for the multiplier rows.
     let mut y = Mat::<f64>::zeros(n, m);

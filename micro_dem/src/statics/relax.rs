@@ -21,8 +21,8 @@ use super::newton::{
     Constraint, EquilibriumReport, Gram, Prescribed, StaticsError, Workspace, internal_forces,
     relative, residual_norms,
 };
-use nalgebra::{DMatrix, DVector};
 use nalgebra::Matrix6;
+use nalgebra::{DMatrix, DVector};
 
 /// `m_d = MASS_FACTOR · Σ_j |K_dj|` (module docs).
 pub const MASS_FACTOR: f64 = 0.3;

@@ -52,14 +52,14 @@ use crate::scene::dem::DemScene;
 use crate::scene::homogenization::{AdjustmentKind, HomogenizationSection, min_size_for_order};
 use meshes::plot::{LinePlot, MapPlot, Series as PlotSeries};
 use meshes::vtk::{Field, Grid, Series};
+use micro_dem::bond::beam_interaction::BeamBonds;
+use micro_dem::bond::interface::interaction::InterfaceBonds;
 use micro_dem::geometry::{Polygon, Vec2, convex_hull};
 use micro_dem::homogenize::gradient::{FitError, FitOrder};
 use micro_dem::homogenize::micropolar::{Adjustment, MicropolarOptions};
 use micro_dem::homogenize::pass::{Homogenizer, PassOptions, RveResult};
 use micro_dem::homogenize::rve::{Assembly, Rve, RveSize, base_particles};
 use micro_dem::homogenize::{EXTERNAL, InteractionKind, InteractionSet, PairInteraction, State};
-use micro_dem::bond::beam_interaction::BeamBonds;
-use micro_dem::bond::interface::interaction::InterfaceBonds;
 use micro_dem::sim::{Dof, Sim};
 use nalgebra::Matrix2;
 use serde_json::{Map, Value, json};
@@ -332,7 +332,8 @@ impl Homogenization {
                     e.base,
                     e.error,
                     match &e.error {
-                        FitError::TooFewParticles { order, .. } | FitError::Degenerate { order, .. } => order.to_string(),
+                        FitError::TooFewParticles { order, .. }
+                        | FitError::Degenerate { order, .. } => order.to_string(),
                         _ => "gradient".into(),
                     },
                     min_size_for_order(orders.last().map_or(1, |o| *o as u32)).max(e.size + 2)
@@ -341,7 +342,11 @@ impl Homogenization {
         })?;
         let biaxial = biaxial_walls;
         let prescribed: Vec<usize> = (0..n)
-            .filter(|&k| [Dof::X, Dof::Y, Dof::Phi].iter().any(|&d| sim.is_prescribed(k, d)))
+            .filter(|&k| {
+                [Dof::X, Dof::Y, Dof::Phi]
+                    .iter()
+                    .any(|&d| sim.is_prescribed(k, d))
+            })
             .collect();
         let centre_x = 0.5
             * (hull.iter().map(|p| p.x).fold(f64::MAX, f64::min)

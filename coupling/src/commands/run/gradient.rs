@@ -5,9 +5,7 @@
 //! PNG, and the second-gradient fields in the VTK output (ψ at the nodes; Q, |Q|, G = ∇∇u,
 //! |∇ε| and the multiplier ρ at the Gauss points).
 
-use super::{
-    FemScene, Outcome, VtkOut, fem_err, merged_conditions, require_reaction, run_newton,
-};
+use super::{FemScene, Outcome, VtkOut, fem_err, merged_conditions, require_reaction, run_newton};
 use crate::error::{FedemError, Result};
 use macro_fem::bc::{BoundaryConditions, Component};
 use macro_fem::element::ElementType;
@@ -122,7 +120,15 @@ pub(super) fn solve_scene(
         results.push(("u_profile_error".into(), Some(eu / (lam * u).abs())));
         results.push(("strain_profile_error".into(), Some(eg / gmax.max(1e-300))));
     }
-    plot_profile(&profile, &exact, lo[1], s.lambda, bar, &vtk.dir, only_preset)?;
+    plot_profile(
+        &profile,
+        &exact,
+        lo[1],
+        s.lambda,
+        bar,
+        &vtk.dir,
+        only_preset,
+    )?;
     Ok(Outcome {
         conditions,
         curve,
@@ -139,13 +145,25 @@ pub(super) fn solve_scene(
 fn column_profile<M: Material>(s: &Solver<'_, M>, c: usize, lo: [f64; 2]) -> Vec<(f64, f64, f64)> {
     let m = s.model;
     let psi = m.nodal_psi(&s.u);
-    let ext = (m.nodes.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max) - lo[1]).max(1e-300);
+    let ext = (m
+        .nodes
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::NEG_INFINITY, f64::max)
+        - lo[1])
+        .max(1e-300);
     let mut v: Vec<(f64, f64, f64)> = m
         .nodes
         .iter()
         .enumerate()
         .filter(|(n, p)| (p[0] - lo[0]).abs() <= 1e-9 * ext && m.dofs.u[*n].is_some())
-        .map(|(n, p)| (p[1], s.u[m.dofs.u[n].expect("filtered")[c]], psi[n][2 * c + 1]))
+        .map(|(n, p)| {
+            (
+                p[1],
+                s.u[m.dofs.u[n].expect("filtered")[c]],
+                psi[n][2 * c + 1],
+            )
+        })
         .collect();
     v.sort_by(|a, b| a.0.total_cmp(&b.0));
     v
