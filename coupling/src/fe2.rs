@@ -30,7 +30,7 @@ use macro_fem::solve::newton::PathEnd;
 use macro_fem::{FemError, Model, Solver, SolverOptions, StepReport};
 use meshes::vtk::{CellType, Field, Grid, Series};
 use serde_json::{Value, json};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
@@ -698,7 +698,7 @@ pub fn gauss_areas(model: &Model) -> Vec<f64> {
     area
 }
 
-fn plot_curve(c: &Curve, path: &PathBuf, peak: f64) -> Result<()> {
+fn plot_curve(c: &Curve, path: &Path, peak: f64) -> Result<()> {
     let plot = meshes::plot::LinePlot {
         title: format!("FE² load curve (peak {peak:.4} kN)"),
         x_label: c.x_label.clone(),

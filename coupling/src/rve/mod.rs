@@ -593,7 +593,8 @@ fn check_rank(a: &Mat<f64>, spec: &RveSpec, radius: f64) -> Result<(), SpecError
     let (lo, hi) = eig
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(l, h), &e| (l.min(e), h.max(e)));
-    if !(lo > 1e-10 * hi) {
+    // A NaN eigenvalue must fail too, hence not `lo <= 1e-10 * hi`.
+    if lo.partial_cmp(&(1e-10 * hi)) != Some(std::cmp::Ordering::Greater) {
         return Err(spec_err(
             "size",
             format!(

@@ -163,8 +163,11 @@ fn loose_contact(real: &Realization, q: &[f64]) -> bool {
     })
 }
 
+/// `(T, M, Q)`: stress, couple stress and (second-gradient order) the higher-order stress.
+type Measures = ([[f64; 2]; 2], [f64; 2], Option<[[[f64; 2]; 2]; 2]>);
+
 /// Splits `Σ` into the stress measures of the order.
-fn measures(order: Order, sigma: &[f64]) -> ([[f64; 2]; 2], [f64; 2], Option<[[[f64; 2]; 2]; 2]>) {
+fn measures(order: Order, sigma: &[f64]) -> Measures {
     let t = [[sigma[0], sigma[1]], [sigma[2], sigma[3]]];
     match order {
         Order::Micropolar => (t, [sigma[5], sigma[6]], None),

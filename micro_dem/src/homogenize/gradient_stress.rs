@@ -318,8 +318,7 @@ impl PreparedFit {
         fit.h = Matrix2::zeros();
         fit.g = [Matrix2::zeros(); 2];
         fit.k = [[0.0; 4]; 2];
-        for i in 0..2 {
-            let c = &coef[i];
+        for (i, c) in coef.iter().enumerate().take(2) {
             fit.w_mean[i] = c[0];
             fit.h[(i, 0)] = c[1] / r1;
             fit.h[(i, 1)] = c[2] / r1;

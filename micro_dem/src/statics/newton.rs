@@ -659,10 +659,7 @@ pub fn break_one_at_a_time(
             return Ok(rep);
         };
         let mut worst: Option<BreakEvent> = None;
-        for b in 0..model.bonds().len() {
-            if broken[b] {
-                continue;
-            }
+        for (b, _) in broken.iter().enumerate().filter(|(_, gone)| !**gone) {
             let d = model.bond_deformation(b, q);
             let c = rule.check(&d);
             if c.broken && worst.is_none_or(|w| c.p > w.p) {

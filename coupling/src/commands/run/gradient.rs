@@ -235,14 +235,12 @@ pub(super) fn add_gauss_fields<M: Material>(
     let norm_ge: Vec<f64> = (0..np)
         .map(|i| {
             let g = Kinematics::g_tensor(&go.strain_gradient[6 * i..6 * i + 6]);
-            let mut n2 = 0.0;
-            for a in 0..2 {
-                for b in 0..2 {
-                    for k in 0..2 {
-                        n2 += (0.5 * (g[a][b][k] + g[b][a][k])).powi(2);
-                    }
-                }
-            }
+            let n2: f64 = (0..8)
+                .map(|c| {
+                    let (a, b, k) = (c >> 2, (c >> 1) & 1, c & 1);
+                    (0.5 * (g[a][b][k] + g[b][a][k])).powi(2)
+                })
+                .sum();
             n2.sqrt()
         })
         .collect();
