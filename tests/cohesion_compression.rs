@@ -99,9 +99,9 @@ fn confined_and_unconfined_compression() {
     assert!(ca < 0.8 * cb, "confined cones {ca} vs unconfined {cb}");
     // The cones hold 31 % of the area; both cases put fewer cracks there than that (the
     // platen cones of the confined case are the stronger contrast). An absolute bound of half
-    // the area share held before the overlap kernel was unified (0.15) and fails by round-off
-    // after it (0.157): the crack pattern is chaotic in the last digits, so only the relative
-    // statement and the area share are asserted.
+    // the area share (0.156) is crossed by round-off: after the overlap kernel was unified
+    // the confined case measures 0.157 (unconfined 0.203). The crack pattern is chaotic in the
+    // last digits, so only the relative statement and the area share are asserted.
     assert!(
         ca < 0.3125 && cb < 0.3125,
         "cones hold 31 % of the area but {ca} / {cb} of the cracks"
