@@ -64,6 +64,10 @@ fn beam_compression_is_thread_count_independent() {
             "specimen.width=12",
             "specimen.height=20",
             "output.png=false",
+            // Past the peak but short of the crushing stage: at ε ≈ 8 % the driven rows
+            // press fragments into one another until the blow-up guard (overlap > 20 % of a
+            // particle) stops the run as a numerical failure.
+            "compression.max_strain=0.06",
         ],
     );
 }

@@ -211,9 +211,10 @@ fn bad_fem_scenes_are_exit_2_naming_the_key() {
         assert_eq!(code, 2, "{set}: {err}");
         assert!(err.contains(key), "{set}: {err}");
     }
+    // The FE² schema refuses a micropolar-FE scene's tables, naming the key.
     let (code, err, _, _) = run(&[s, "--set", "kind=fe2"]);
-    assert_eq!(code, 2);
-    assert!(err.contains("fe2"), "{err}");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("geometry"), "{err}");
     // A gmsh mesh without the groups of the problem.
     let (code, err, _, _) = run(&[
         scene("cosserat_hole.toml").to_str().unwrap(),
