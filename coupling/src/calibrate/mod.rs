@@ -22,6 +22,7 @@ pub mod control_volume;
 pub mod dem_layer;
 pub mod fit;
 pub mod law;
+pub mod measure;
 pub mod probes;
 pub mod report;
 pub mod shear_layer;

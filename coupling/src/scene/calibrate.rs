@@ -5,17 +5,18 @@
 //! seed = 2004
 //! [run]
 //! max_steps = 1000          # cap on the static DEM solves the plan may use
-//! [material]                # the RVE material (beam-bonded Voronoi, seed ch. 4)
-//! generator = "voronoi"     # the vectorizable random lattice + Voronoi (sect. 3.2)
-//! spacing = 1.0             # particle size ℓ (cm)
-//! irregularity = 1.0        # lattice irregularity a
-//! bond = "beam"
-//! E_b = 1000.0              # beam Young's modulus (kN/cm²)
-//! nu_b = 0.2                # G_b = E_b/(2(1+ν_b)) (DESIGN.md default)
-//! shear_correction = 0.8333 # κ_s
+//! [rve]                     # the RVE material: the `[rve]` table of kind = "fe2" scenes
+//! size = 7                  # RVE_k of the probes (method 1)
+//! spacing = 0.1             # particle size ℓ (cm); the layers are built of the same lattice
+//! irregularity = 1.0
+//! cohesion = "beam"         # the elastic calibration needs the beam-bonded assembly
+//! [rve.beam]
+//! E = 1000.0                # E_b (kN/cm²), nu, shear_correction as in `[rve.beam]`
+//! [rve.contact]
+//! E_p = 10.0
 //! [calibrate]
-//! methods = ["shear_layer", "size_effect", "control_volume"]
-//! primary = "shear_layer"   # whose constants are the calibrated law
+//! methods = ["probes", "shear_layer", "size_effect", "control_volume"]
+//! primary = "probes"        # whose constants are the calibrated law
 //! realizations = 6          # seeds seed, seed+1, … (the bootstrap resamples them)
 //! bootstrap = 1000
 //! strain = 1e-4             # shear (and compression) strain U/h of the elastic solves
@@ -27,13 +28,14 @@
 //! width = 20
 //! heights = [3, 4, 5, 6, 8, 10, 14, 20, 30]
 //! [control_volume]
-//! rve_radius = 1.5          # averaging radius in particle sizes
-//! band = 3.0                # control-volume width along each plate, in particle sizes
+//! rve_radius = 2.0          # averaging radius (k + 1)/2 in particle sizes: RVE_k, k ≥ 3
+//! band = 6.0                # control-volume width along each plate, in particle sizes
 //! [probes]
 //! rve_radius = 5.0          # RVE radius in particle sizes
 //! amplitude = 1e-4
 //! ```
 
+use super::rve::RveSection;
 use super::{RunSection, Validate, Validator};
 use crate::calibrate::Method;
 use serde::Deserialize;
@@ -45,7 +47,7 @@ pub struct CalibrateScene {
     pub kind: String,
     pub seed: u64,
     pub run: RunSection,
-    pub material: RveMaterial,
+    pub rve: RveSection,
     pub calibrate: Plan,
     #[serde(default)]
     pub shear_layer: ShearLayerSection,
@@ -55,38 +57,6 @@ pub struct CalibrateScene {
     pub control_volume: ControlVolumeSection,
     #[serde(default)]
     pub probes: ProbesSection,
-}
-
-/// `[material]`: the RVE's particle assembly and bonds.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RveMaterial {
-    pub generator: String,
-    pub spacing: f64,
-    pub irregularity: f64,
-    pub bond: String,
-    #[serde(rename = "E_b")]
-    pub e_b: f64,
-    #[serde(default = "nu_b")]
-    pub nu_b: f64,
-    #[serde(default = "kappa_s")]
-    pub shear_correction: f64,
-}
-
-fn nu_b() -> f64 {
-    micro_dem::bond::beam::BeamMaterial::DEFAULT_POISSON
-}
-fn kappa_s() -> f64 {
-    micro_dem::bond::beam::BeamMaterial::DEFAULT_SHEAR_CORRECTION
-}
-
-impl RveMaterial {
-    /// The beam material.
-    pub fn beam(&self) -> micro_dem::bond::beam::BeamMaterial {
-        let mut b = micro_dem::bond::beam::BeamMaterial::with_poisson(self.e_b, self.nu_b);
-        b.shear_correction = self.shear_correction;
-        b
-    }
 }
 
 /// `[calibrate]`.
@@ -182,17 +152,17 @@ pub struct ControlVolumeSection {
 }
 
 fn r15() -> f64 {
-    1.5
+    2.0
 }
 fn b3() -> f64 {
-    3.0
+    6.0
 }
 
 impl Default for ControlVolumeSection {
     fn default() -> Self {
         ControlVolumeSection {
-            rve_radius: 1.5,
-            band: 3.0,
+            rve_radius: 2.0,
+            band: 6.0,
         }
     }
 }
@@ -258,32 +228,29 @@ impl CalibrateScene {
 impl Validate for CalibrateScene {
     fn validate(&self, v: &mut Validator) {
         self.run.validate(v);
-        let m = &self.material;
+        self.rve.validate(v);
+        let r = &self.rve;
         v.check(
-            m.generator == "voronoi",
-            "material.generator",
+            r.cohesion == "beam" && r.beam.is_some(),
+            "rve.cohesion",
             format!(
-                "must be \"voronoi\" (the vectorizable random lattice; got \"{}\")",
-                m.generator
+                "must be \"beam\" with an [rve.beam] table: the elastic calibration runs the beam-bonded assembly (got \"{}\")",
+                r.cohesion
             ),
         );
         v.check(
-            m.bond == "beam",
-            "material.bond",
+            r.order == "micropolar",
+            "rve.order",
             format!(
-                "must be \"beam\": the elastic calibration runs the beam-bonded assembly (got \"{}\")",
-                m.bond
+                "must be \"micropolar\": the calibrated law is the micropolar one (got \"{}\")",
+                r.order
             ),
         );
-        v.positive("material.spacing", m.spacing);
-        v.in_closed("material.irregularity", m.irregularity, 0.0, 1.0);
-        v.positive("material.E_b", m.e_b);
         v.check(
-            m.nu_b.is_finite() && m.nu_b > -1.0 && m.nu_b < 0.5,
-            "material.nu_b",
-            format!("must lie in (−1, 0.5) (got {})", m.nu_b),
+            r.realization.is_none(),
+            "rve.realization",
+            "not used by kind = \"calibrate\" scenes (the realizations are calibrate.realizations, seeds seed, seed+1, …)",
         );
-        v.positive("material.shear_correction", m.shear_correction);
         let p = &self.calibrate;
         v.check(
             !p.methods.is_empty(),
@@ -315,12 +282,6 @@ impl Validate for CalibrateScene {
                     format!("\"{pr}\" is not among calibrate.methods"),
                 ),
             }
-        }
-        if seen.contains(&Method::Probes) {
-            v.fail(
-                "calibrate.methods",
-                "\"probes\" needs the RVE material of the FE² coupling (coupling::rve), which this build does not have yet",
-            );
         }
         v.check(
             (1..=1000).contains(&p.realizations),
@@ -391,6 +352,14 @@ impl Validate for CalibrateScene {
         let cv = &self.control_volume;
         v.positive("control_volume.rve_radius", cv.rve_radius);
         v.positive("control_volume.band", cv.band);
+        v.check(
+            !(cv.rve_radius < 2.0),
+            "control_volume.rve_radius",
+            format!(
+                "must be ≥ 2 particle sizes: the circle of RVE_k has radius (k + 1)/2 and RVE_k needs k ≥ 3 (got {})",
+                cv.rve_radius
+            ),
+        );
         if cv.band.is_finite() && cv.rve_radius.is_finite() {
             v.check(
                 cv.band >= 2.0 * cv.rve_radius,

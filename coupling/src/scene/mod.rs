@@ -8,6 +8,7 @@
 //! names the file, the key path (and the line, when the value came straight from the file) and
 //! the rule.
 
+pub mod calibrate;
 pub mod dem;
 pub mod dem_cohesion;
 pub mod fe2;
