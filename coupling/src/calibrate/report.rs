@@ -145,3 +145,58 @@ pub fn comparison_plot(results: &[&Estimates], primary: Method, path: &Path) -> 
         path,
     )
 }
+
+/// The linear micropolar law (λ, μ, μ_c, D) of a calibration.json (its top-level constants,
+/// those of the primary method), checked admissible: μ > 0, λ + μ > 0, μ_c ≥ 0, D ≥ 0, and
+/// 3λ + 2μ > 0 so that it has engineering constants E > 0, −1 < ν < ½ (plane strain). The error
+/// names the key and the rule.
+pub fn read_law(path: &Path) -> std::result::Result<[f64; 4], (String, String)> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        (
+            String::new(),
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| {
+        (
+            String::new(),
+            format!("{} is not JSON: {e}", path.display()),
+        )
+    })?;
+    let mut m = [0.0; 4];
+    for (i, k) in ["lambda", "mu", "mu_c", "D"].iter().enumerate() {
+        m[i] = v[*k]["value"].as_f64().ok_or_else(|| {
+            (
+                (*k).to_string(),
+                format!(
+                    "{}: `{k}.value` must be a number (a calibration.json of `fedem calibrate`)",
+                    path.display()
+                ),
+            )
+        })?;
+    }
+    let [l, mu, mc, d] = m;
+    let ok = mu > 0.0 && l + mu > 0.0 && mc >= 0.0 && d >= 0.0 && 3.0 * l + 2.0 * mu > 0.0;
+    if !ok || m.iter().any(|x| !x.is_finite()) {
+        return Err((
+            "lambda".into(),
+            format!(
+                "{}: (λ, μ, μ_c, D) = {m:?} is not an admissible law (μ > 0, λ + μ > 0, 3λ + 2μ > 0, μ_c ≥ 0, D ≥ 0)",
+                path.display()
+            ),
+        ));
+    }
+    Ok(m)
+}
+
+/// Plane-strain engineering constants (E, ν, N, l_b) of (λ, μ, μ_c, D), the inverse of
+/// `MicropolarConstants::from_engineering`: E = μ(3λ + 2μ)/(λ + μ), ν = λ/(2(λ + μ)).
+pub fn engineering(m: &[f64; 4]) -> [f64; 4] {
+    let [l, mu, mc, d] = *m;
+    [
+        mu * (3.0 * l + 2.0 * mu) / (l + mu),
+        l / (2.0 * (l + mu)),
+        (mc / (mu + mc)).sqrt(),
+        (d / (4.0 * mu)).sqrt(),
+    ]
+}

@@ -223,7 +223,8 @@ struct Outcome {
 
 fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
     let start = Instant::now();
-    let loaded: Loaded<FemScene> = scene::load(src, "fem")?;
+    let mut loaded: Loaded<FemScene> = scene::load(src, "fem")?;
+    let calibration = resolve_calibrated(&mut loaded.scene, src.path.as_deref(), &loaded.name)?;
     let sc = &loaded.scene;
     let threads = sc.run.effective_threads();
     let out = OutDir::create(&args.out_dir(&loaded.stem))?;
@@ -272,6 +273,9 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
     summary
         .extra
         .insert("element".into(), json!(sc.mesh.element));
+    if let Some(p) = &calibration {
+        summary.extra.insert("calibration".into(), json!(p));
+    }
     match result {
         Ok(o) => {
             summary.curve = o.curve.clone();
@@ -333,6 +337,37 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             Err(e)
         }
     }
+}
+
+/// model = "calibrated": reads the law from the calibration file and turns the scene into the
+/// equivalent model = "micropolar" one (E, ν, N, l_b from λ, μ, μ_c, D, which
+/// `MicropolarConstants::from_engineering` maps back to round-off). Returns the file's path.
+fn resolve_calibrated(
+    sc: &mut FemScene,
+    scene_path: Option<&Path>,
+    name: &str,
+) -> Result<Option<String>> {
+    if sc.material.model != "calibrated" {
+        return Ok(None);
+    }
+    let f = sc.material.calibration.clone().expect("validated");
+    let p = match scene_path.and_then(Path::parent) {
+        Some(dir) if Path::new(&f).is_relative() => dir.join(&f),
+        _ => PathBuf::from(&f),
+    };
+    let law = crate::calibrate::report::read_law(&p).map_err(|(key, rule)| {
+        let k = if key.is_empty() {
+            "material.calibration".to_string()
+        } else {
+            format!("material.calibration ({key})")
+        };
+        FedemError::input(name, Some(&k), rule)
+    })?;
+    let [e, nu, n, l_b] = crate::calibrate::report::engineering(&law);
+    let m = &mut sc.material;
+    (m.e, m.nu, m.n, m.l_b) = (e, nu, n, l_b);
+    m.model = "micropolar".into();
+    Ok(Some(p.display().to_string()))
 }
 
 fn constants(sc: &FemScene) -> MicropolarConstants {

@@ -15,7 +15,10 @@
 //! file = "plate.msh"              # optional gmsh mesh (else the built-in structured mesh)
 //! [material]
 //! model = "micropolar"            # "micropolar" | "elastic" | "micropolar_damage" |
-//!                                 # "gradient_elastic" (E, nu, l; see `fem_gradient`)
+//!                                 # "gradient_elastic" (E, nu, l; see `fem_gradient`) |
+//!                                 # "calibrated" (the linear micropolar law of
+//!                                 # `calibration = "out/calibrate/calibration.json"`,
+//!                                 # written by `fedem calibrate`; no E, nu, N, l_b)
 //! E = 2600.0
 //! nu = 0.3
 //! N = 0.5
@@ -162,9 +165,14 @@ pub struct MeshSection {
 pub struct MaterialSection {
     /// "micropolar", "elastic" (classical, φ dropped) or "micropolar_damage".
     pub model: String,
-    #[serde(rename = "E")]
+    /// Absent (NaN) only with model = "calibrated", which takes them from the file.
+    #[serde(rename = "E", default = "not_given")]
     pub e: f64,
+    #[serde(default = "not_given")]
     pub nu: f64,
+    /// model = "calibrated": the calibration.json of `fedem calibrate` (relative to the scene
+    /// file's folder); its top-level λ, μ, μ_c, D are the linear micropolar law.
+    pub calibration: Option<String>,
     /// Coupling number N = √(μ_c/(μ+μ_c)), 0 ≤ N < 1 (micropolar models).
     #[serde(rename = "N", default)]
     pub n: f64,
@@ -256,6 +264,9 @@ pub struct OutputSection {
 fn yes() -> bool {
     true
 }
+fn not_given() -> f64 {
+    f64::NAN
+}
 fn one() -> usize {
     1
 }
@@ -325,21 +336,47 @@ impl Validate for FemScene {
             "elastic",
             "micropolar_damage",
             "gradient_elastic",
+            "calibrated",
         ];
         v.check(
             models.contains(&m.model.as_str()),
             "material.model",
             format!(
-                "must be \"micropolar\", \"elastic\", \"micropolar_damage\" or \"gradient_elastic\" (got \"{}\")",
+                "must be \"micropolar\", \"elastic\", \"micropolar_damage\", \"gradient_elastic\" or \"calibrated\" (got \"{}\")",
                 m.model
             ),
         );
-        v.positive("material.E", m.e);
-        v.check(
-            m.nu.is_finite() && m.nu > -1.0 && m.nu < 0.5,
-            "material.nu",
-            format!("must lie in (−1, 0.5) (got {})", m.nu),
-        );
+        if m.model == "calibrated" {
+            v.check(
+                m.calibration.is_some(),
+                "material.calibration",
+                "model = \"calibrated\" needs calibration = \"path/to/calibration.json\" (written by `fedem calibrate`)",
+            );
+            v.check(
+                m.e.is_nan() && m.nu.is_nan() && m.n == 0.0 && m.l_b == 0.0,
+                "material.model",
+                "model = \"calibrated\" takes λ, μ, μ_c, D from the calibration file: do not give E, nu, N or l_b",
+            );
+        } else {
+            v.check(
+                m.calibration.is_none(),
+                "material.calibration",
+                "only used by model = \"calibrated\"",
+            );
+            v.check(
+                !(m.e.is_nan() || m.nu.is_nan()),
+                "material",
+                format!("model = \"{}\" needs E and nu", m.model),
+            );
+        }
+        if m.model != "calibrated" && !(m.e.is_nan() || m.nu.is_nan()) {
+            v.positive("material.E", m.e);
+            v.check(
+                m.nu.is_finite() && m.nu > -1.0 && m.nu < 0.5,
+                "material.nu",
+                format!("must lie in (−1, 0.5) (got {})", m.nu),
+            );
+        }
         if self.is_gradient() {
             self.validate_gradient(v);
         } else if m.model != "elastic" {
