@@ -319,6 +319,15 @@ pub fn probes(plan: &Plan, amplitude: f64) -> Result<Outcome, MeasureError> {
     })
 }
 
+/// A sheared layer with the RVE averages of its shear and confined-compression states (the
+/// control volume's data).
+#[derive(Debug, Clone)]
+pub struct SolvedLayer {
+    pub layer: Layer,
+    pub shear: Vec<RveAverage>,
+    pub compression: Vec<RveAverage>,
+}
+
 /// One realization of the shear-layer method: the profile fit θ = (μ, μ_c, D) and the
 /// constrained modulus P = λ + 2μ of the same layer.
 struct LayerFit {
@@ -343,7 +352,7 @@ pub fn shear_layer(
     nx: usize,
     ny: usize,
     strips_per_particle: usize,
-) -> Result<(Outcome, Vec<(Layer, Vec<RveAverage>, Vec<RveAverage>)>), MeasureError> {
+) -> Result<(Outcome, Vec<SolvedLayer>), MeasureError> {
     shear_layer_with(plan, nx, ny, strips_per_particle, None)
 }
 
@@ -355,7 +364,7 @@ pub fn shear_layer_with(
     ny: usize,
     strips_per_particle: usize,
     cv_size: Option<u32>,
-) -> Result<(Outcome, Vec<(Layer, Vec<RveAverage>, Vec<RveAverage>)>), MeasureError> {
+) -> Result<(Outcome, Vec<SolvedLayer>), MeasureError> {
     let mut fits = Vec::new();
     let mut layers = Vec::new();
     let (mut particles, mut bonds, mut solves) = (0, 0, 0);
@@ -389,7 +398,11 @@ pub fn shear_layer_with(
             let comp_rves = layer
                 .rve_averages(&comp, size)
                 .map_err(layer_err(what.clone()))?;
-            layers.push((layer.clone(), shear_rves, comp_rves));
+            layers.push(SolvedLayer {
+                layer: layer.clone(),
+                shear: shear_rves,
+                compression: comp_rves,
+            });
         }
         fits.push(LayerFit {
             seed: spec.seed,
@@ -668,7 +681,7 @@ pub fn size_effect(plan: &Plan, nx: usize, heights: &[usize]) -> Result<Outcome,
 /// inside every control volume.
 pub fn control_volume(
     plan: &Plan,
-    layers: &[(Layer, Vec<RveAverage>, Vec<RveAverage>)],
+    layers: &[SolvedLayer],
     rve_k: u32,
     band: f64,
 ) -> Result<Outcome, MeasureError> {
@@ -676,7 +689,8 @@ pub fn control_volume(
     let mut samples = Vec::new();
     let mut counts = Vec::new();
     let mut per_real = Vec::new();
-    for (r, (layer, sh, co)) in layers.iter().enumerate() {
+    for (r, sl) in layers.iter().enumerate() {
+        let (layer, sh, co) = (&sl.layer, &sl.shear, &sl.compression);
         let h = layer.h;
         let bands = [Band::strip(0.0, band * ell), Band::strip(h - band * ell, h)];
         let states = [sh.clone(), co.clone()];

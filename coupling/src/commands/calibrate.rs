@@ -91,7 +91,7 @@ fn run_methods(
                     with_cv,
                 )
                 .map_err(measure_err(name, "shear_layer"))?;
-                layers = Some((l, t0.elapsed().as_secs_f64()));
+                layers = Some(l);
                 o
             }
             Method::SizeEffect => {
@@ -99,7 +99,7 @@ fn run_methods(
                     .map_err(measure_err(name, "size_effect"))?
             }
             Method::ControlVolume => {
-                let (l, extra) = match layers.take() {
+                let l = match layers.take() {
                     Some(l) => l,
                     None => {
                         let (_, l) = measure::shear_layer_with(
@@ -110,10 +110,9 @@ fn run_methods(
                             Some(cv_k),
                         )
                         .map_err(measure_err(name, "shear_layer"))?;
-                        (l, 0.0)
+                        l
                     }
                 };
-                let _ = extra;
                 measure::control_volume(plan, &l, cv_k, sc.control_volume.band)
                     .map_err(measure_err(name, "control_volume"))?
             }

@@ -353,7 +353,7 @@ impl Validate for CalibrateScene {
         v.positive("control_volume.rve_radius", cv.rve_radius);
         v.positive("control_volume.band", cv.band);
         v.check(
-            !(cv.rve_radius < 2.0),
+            cv.rve_radius.is_nan() || cv.rve_radius >= 2.0,
             "control_volume.rve_radius",
             format!(
                 "must be ≥ 2 particle sizes: the circle of RVE_k has radius (k + 1)/2 and RVE_k needs k ≥ 3 (got {})",
