@@ -240,6 +240,19 @@ fn bad_calibration_scenes_exit_2_naming_the_key() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("material.calibration"), "{err}");
+    std::fs::write(&f, fem_scene_law("x.json", 0.004, 1, "cubic")).unwrap();
+    let o = fedem()
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("material.law"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -276,6 +289,10 @@ fn doubling_every_length_doubles_l_b_and_keeps_the_moduli() {
 }
 
 fn fem_scene(calibration: &str, delta: f64, steps: usize) -> String {
+    fem_scene_law(calibration, delta, steps, "isotropic")
+}
+
+fn fem_scene_law(calibration: &str, delta: f64, steps: usize, law: &str) -> String {
     format!(
         r#"kind = "fem"
 seed = 2004
@@ -292,6 +309,7 @@ ny = 16
 [material]
 model = "calibrated"
 calibration = "{calibration}"
+law = "{law}"
 [solver]
 steps = {steps}
 [output]
@@ -408,5 +426,40 @@ fn calibrated_fem_against_the_fe2_default_scene_in_the_elastic_range() {
     );
     // The FE–FE² gap is the anisotropy the isotropic law cannot carry, nothing else.
     assert!((worst - gap.abs()).abs() < 0.005, "{worst} vs {gap}");
+
+    // The anisotropic law of the same file (the probes' condensed tangent of the FE² scene's
+    // realization): with small-displacement beams and nothing broken the FE² solution is the
+    // macro solution of that linear law, so the curves agree to round-off (1e-9 leaves room
+    // for the Newton tolerance); the must-show bound is 1 %.
+    std::fs::write(
+        &f,
+        fem_scene_law(
+            cal.join("calibration.json").to_str().unwrap(),
+            delta,
+            4,
+            "anisotropic",
+        ),
+    )
+    .unwrap();
+    let fema = dir.join("fem_aniso");
+    run_ok(&["run", f.to_str().unwrap(), "--out", fema.to_str().unwrap()]);
+    let sa = json(&fema.join("summary.json"));
+    assert_eq!(sa["calibrated_law"], "anisotropic");
+    let ya: Vec<f64> = serde_json::from_value(sa["curve"]["y"].clone()).unwrap();
+    let xa: Vec<f64> = serde_json::from_value(sa["curve"]["x"].clone()).unwrap();
+    let mut worst_a: f64 = 0.0;
+    for (x, y) in x2
+        .iter()
+        .zip(&y2)
+        .filter(|(x, _)| **x > 0.0 && **x <= delta + 1e-12)
+    {
+        let k = xa
+            .iter()
+            .position(|l| (l * delta - x).abs() < 1e-9)
+            .unwrap_or_else(|| panic!("no FE step at δ = {x}"));
+        worst_a = worst_a.max((-ya[k] / y - 1.0).abs());
+    }
+    println!("FE (calibrated anisotropic law) vs FE²: worst relative force error {worst_a:.2e}");
+    assert!(worst_a < 1e-9, "{worst_a}");
     std::fs::remove_dir_all(&dir).ok();
 }

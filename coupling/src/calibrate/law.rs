@@ -272,3 +272,55 @@ mod tests {
         assert!(f.stress.active[1]);
     }
 }
+
+/// The general linear micropolar law `(T11, T22, T12, T21, M1, M2) = C (ε̄11, ε̄22, ε̄12, ε̄21,
+/// κ1, κ2)` with a full 6 × 6 C (row-major): the condensed tangent of an RVE (a calibration
+/// file's `tangent_6`), anisotropic and with the stress–couple coupling the RVE has. The
+/// `model = "calibrated"`, `law = "anisotropic"` material of kind = "fem" scenes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeneralMicropolar {
+    pub c: [f64; 36],
+}
+
+impl macro_fem::material::Material for GeneralMicropolar {
+    type State = ();
+
+    fn formulation(&self) -> macro_fem::material::Formulation {
+        macro_fem::material::Formulation::Micropolar
+    }
+
+    fn initial_state(&self, _gp: &macro_fem::material::GaussPointId) {}
+
+    fn evaluate(
+        &self,
+        _gp: &macro_fem::material::GaussPointId,
+        kin: &macro_fem::material::Kinematics,
+        _committed: &(),
+        _trial: &mut (),
+    ) -> Result<macro_fem::material::Response, macro_fem::material::MaterialError> {
+        use macro_fem::material::{MAX_STRAIN, MaterialError, Response};
+        let mut e = [0.0; MAX_STRAIN];
+        if kin.strain(&mut e) != 6 {
+            return Err(MaterialError(
+                "the micropolar law needs micropolar kinematics".into(),
+            ));
+        }
+        if e.iter().any(|x| !x.is_finite()) {
+            return Err(MaterialError("non-finite strain".into()));
+        }
+        let mut r = Response::zero(6);
+        r.tangent[..36].copy_from_slice(&self.c);
+        let mut w = 0.0;
+        for i in 0..6 {
+            let s: f64 = (0..6).map(|j| self.c[i * 6 + j] * e[j]).sum();
+            r.stress[i] = s;
+            w += 0.5 * s * e[i];
+        }
+        r.energy_density = w;
+        Ok(r)
+    }
+
+    fn is_linear(&self) -> bool {
+        true
+    }
+}

@@ -200,3 +200,42 @@ pub fn engineering(m: &[f64; 4]) -> [f64; 4] {
         (d / (4.0 * mu)).sqrt(),
     ]
 }
+
+/// The anisotropic law of a calibration.json: its `tangent_6.C` (36 numbers, row-major), the
+/// probes' mean condensed tangent. The error names the key and the rule.
+pub fn read_tangent(path: &Path) -> std::result::Result<[f64; 36], (String, String)> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        (
+            String::new(),
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| {
+        (
+            String::new(),
+            format!("{} is not JSON: {e}", path.display()),
+        )
+    })?;
+    let c: Vec<f64> = serde_json::from_value(v["tangent_6"]["C"].clone()).map_err(|_| {
+        (
+            "tangent_6".to_string(),
+            format!(
+                "{} has no `tangent_6.C` (36 numbers): run `fedem calibrate` with the \"probes\" method",
+                path.display()
+            ),
+        )
+    })?;
+    let ok = c.len() == 36 && c.iter().all(|x| x.is_finite()) && (0..6).all(|i| c[i * 7] > 0.0);
+    if !ok {
+        return Err((
+            "tangent_6".into(),
+            format!(
+                "{}: `tangent_6.C` must be 36 finite numbers with a positive diagonal",
+                path.display()
+            ),
+        ));
+    }
+    let mut out = [0.0; 36];
+    out.copy_from_slice(&c);
+    Ok(out)
+}

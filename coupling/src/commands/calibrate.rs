@@ -295,6 +295,35 @@ fn write_outputs(
             },
         }),
     );
+    // The probes' condensed tangent, realization mean: the anisotropic law of the material
+    // (`law = "anisotropic"` in a kind = "fem" scene).
+    if let Some((o, _)) = results
+        .iter()
+        .find(|(o, _)| o.estimates.method == Method::Probes)
+    {
+        let rows: Vec<Vec<f64>> = o.data["realizations"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|r| serde_json::from_value(r["tangent_6"].clone()).ok())
+                    .collect()
+            })
+            .unwrap_or_default();
+        if !rows.is_empty() && rows.iter().all(|r: &Vec<f64>| r.len() == 36) {
+            let mean: Vec<f64> = (0..36)
+                .map(|k| rows.iter().map(|r| r[k]).sum::<f64>() / rows.len() as f64)
+                .collect();
+            cal.insert(
+                "tangent_6".into(),
+                json!({
+                    "C": mean,
+                    "rows": "T11, T22, T12, T21, M1, M2",
+                    "columns": "ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2",
+                    "source": format!("probes: condensed RVE tangent (rve/tangent.rs), mean over {} realization(s)", rows.len()),
+                }),
+            );
+        }
+    }
     let mut ms = Map::new();
     for (o, wall) in results {
         ms.insert(

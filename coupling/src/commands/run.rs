@@ -275,6 +275,8 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         .insert("element".into(), json!(sc.mesh.element));
     if let Some(p) = &calibration {
         summary.extra.insert("calibration".into(), json!(p));
+        let law = sc.material.law.as_deref().unwrap_or("isotropic");
+        summary.extra.insert("calibrated_law".into(), json!(law));
     }
     match result {
         Ok(o) => {
@@ -363,6 +365,12 @@ fn resolve_calibrated(
         };
         FedemError::input(name, Some(&k), rule)
     })?;
+    if sc.material.law.as_deref() == Some("anisotropic") {
+        let c = crate::calibrate::report::read_tangent(&p).map_err(|(key, rule)| {
+            FedemError::input(name, Some(&format!("material.calibration ({key})")), rule)
+        })?;
+        sc.material.calibrated_tangent = Some(c);
+    }
     let [e, nu, n, l_b] = crate::calibrate::report::engineering(&law);
     let m = &mut sc.material;
     (m.e, m.nu, m.n, m.l_b) = (e, nu, n, l_b);
@@ -1128,11 +1136,19 @@ fn general_run(
         });
     }
     let (reactions, energy, mut curve, reports, end) = if formulation == Formulation::Micropolar {
-        let mat = LinearMicropolar::new(k);
-        let (s, c, e) = run_newton(&model, &mat, sc, name, vtk, |s| {
-            (s.lambda, monitor.as_ref().map_or(s.energy, |m| m.value(s)))
-        })?;
-        (s.reactions(), s.energy, c, s.reports.clone(), e)
+        if let Some(c) = sc.material.calibrated_tangent {
+            let mat = crate::calibrate::law::GeneralMicropolar { c };
+            let (s, c, e) = run_newton(&model, &mat, sc, name, vtk, |s| {
+                (s.lambda, monitor.as_ref().map_or(s.energy, |m| m.value(s)))
+            })?;
+            (s.reactions(), s.energy, c, s.reports.clone(), e)
+        } else {
+            let mat = LinearMicropolar::new(k);
+            let (s, c, e) = run_newton(&model, &mat, sc, name, vtk, |s| {
+                (s.lambda, monitor.as_ref().map_or(s.energy, |m| m.value(s)))
+            })?;
+            (s.reactions(), s.energy, c, s.reports.clone(), e)
+        }
     } else {
         let mat = LinearElastic::new(sc.material.e, sc.material.nu);
         let (s, c, e) = run_newton(&model, &mat, sc, name, vtk, |s| {

@@ -173,6 +173,13 @@ pub struct MaterialSection {
     /// model = "calibrated": the calibration.json of `fedem calibrate` (relative to the scene
     /// file's folder); its top-level λ, μ, μ_c, D are the linear micropolar law.
     pub calibration: Option<String>,
+    /// model = "calibrated": "isotropic" (default: λ, μ, μ_c, D of the file) or
+    /// "anisotropic" (the file's `tangent_6`, the RVE's condensed 6 × 6 law; problem =
+    /// "general" only).
+    pub law: Option<String>,
+    /// The anisotropic law read from the calibration file (set by the run, not a key).
+    #[serde(skip)]
+    pub calibrated_tangent: Option<[f64; 36]>,
     /// Coupling number N = √(μ_c/(μ+μ_c)), 0 ≤ N < 1 (micropolar models).
     #[serde(rename = "N", default)]
     pub n: f64,
@@ -347,6 +354,18 @@ impl Validate for FemScene {
             ),
         );
         if m.model == "calibrated" {
+            if let Some(l) = &m.law {
+                v.check(
+                    l == "isotropic" || l == "anisotropic",
+                    "material.law",
+                    format!("must be \"isotropic\" or \"anisotropic\" (got \"{l}\")"),
+                );
+                v.check(
+                    l != "anisotropic" || self.problem == "general",
+                    "material.law",
+                    "law = \"anisotropic\" runs with problem = \"general\" only",
+                );
+            }
             v.check(
                 m.calibration.is_some(),
                 "material.calibration",
@@ -361,6 +380,11 @@ impl Validate for FemScene {
             v.check(
                 m.calibration.is_none(),
                 "material.calibration",
+                "only used by model = \"calibrated\"",
+            );
+            v.check(
+                m.law.is_none(),
+                "material.law",
                 "only used by model = \"calibrated\"",
             );
             v.check(
