@@ -15,6 +15,8 @@
 //!   over the RVEs inside a localization zone (sect. 8.6);
 //! * [`dem_layer`] — the DEM data source of methods 2–4: a periodic beam-bonded Voronoi layer
 //!   between rough plates, solved statically in the elastic range;
+//! * [`measure`] — the DEM solves and fits of each method on an RVE material (what `fedem
+//!   calibrate` runs);
 //! * [`fit`] — constrained least squares (clarabel) and the uncertainty;
 //! * [`report`] — calibration.json and the PNG report.
 

@@ -53,9 +53,21 @@ pub fn calibrate(args: &SceneArgs) -> Result<()> {
         .map_err(|e| FedemError::io(out.file("scene.toml"), e))?;
     let methods = sc.methods();
     let pb = output::progress(methods.len() as u64, "calibrate");
-    let results: Vec<(Outcome, f64)> =
-        output::with_threads(threads, || run_methods(sc, &plan, &methods, &name, &pb))?;
+    let results = output::with_threads(threads, || run_methods(sc, &plan, &methods, &name, &pb));
     pb.finish_and_clear();
+    let results: Vec<(Outcome, f64)> = match results {
+        Ok(r) => r,
+        Err(e) => {
+            // A numerical failure still leaves summary.json saying where and when.
+            if let FedemError::Numerical { .. } = &e {
+                let mut summary = Summary::new("calibrate", &loaded, sc.seed, threads, start);
+                summary.command = args.command_line.clone();
+                summary.stopped_by = output::StoppedBy::Failure(e.to_string());
+                summary.write(&out)?;
+            }
+            return Err(e);
+        }
+    };
     write_outputs(args, &loaded, &plan, &out, &results, start, threads)
 }
 
