@@ -105,6 +105,21 @@ pub enum LoadPath {
         stop_fraction: f64,
         max_rounds: usize,
     },
+    /// Event-driven (sequentially linear, lifted to the Gauss points): from the converged
+    /// state, the load factor is scaled to where the next bond of any RVE becomes critical
+    /// ([`critical_scale`], exact for the piecewise-linear beam RVE, an estimate once contacts
+    /// carry load), overshooting by `tolerance`, but moving by at most `max_increment`; the
+    /// macro problem is solved there (the step reported), the critical RVEs break their bonds
+    /// (one event at a time inside each RVE) and the macro problem is re-equilibrated at that
+    /// λ; then the next event is sought. λ may decrease: the path follows snap-backs of a
+    /// brittle specimen that displacement control would jump across. Until the force of a
+    /// step falls below `stop_fraction` of the peak or λ ≥ `max_lambda`.
+    Events {
+        max_increment: f64,
+        tolerance: f64,
+        max_lambda: f64,
+        stop_fraction: f64,
+    },
     /// Arc-length (breaking inside the RVE evaluations) until the force falls below
     /// `stop_fraction` of its peak or λ > `max_lambda`.
     ArcLength {
@@ -126,7 +141,52 @@ pub struct StepBreaks {
     pub iterations: usize,
 }
 
-/// Follows `path`; `on_step` sees every converged step (after its break rounds).
+/// The factor by which the kinematics of every committed RVE can be scaled before its first
+/// intact bond reaches the breaking rule (4.3): per bond `p(s) = a s² + b s` with
+/// `a = (ε/ε_max)²`, `b = max(|θ_i|, |θ_j|)/φ_max` at the current deformation (linear beams
+/// deform in proportion to g), so `s = 2/(b + √(b² + 4a))`; the minimum over points and bonds.
+/// Bonds in compression that the rule never breaks are skipped. `∞` when nothing is loaded.
+pub fn critical_scale(material: &RveMaterial, states: &[RveState]) -> f64 {
+    let mut smin = f64::INFINITY;
+    for (k, st) in states.iter().enumerate() {
+        let Some(rule) = material.rule_at(st.out.x) else {
+            continue;
+        };
+        let real = material.realization(k);
+        for b in 0..real.model.bonds().len() {
+            if st.config.broken[b] {
+                continue;
+            }
+            let d = real.model.bond_deformation(b, &st.config.q);
+            if !rule.in_compression && d.eps < 0.0 {
+                continue;
+            }
+            let r = d.eps / rule.rule.eps_max;
+            let a = r * r;
+            let bb = d.theta_i.abs().max(d.theta_j.abs()) / rule.rule.phi_max;
+            let den = bb + (bb * bb + 4.0 * a).sqrt();
+            if den > 0.0 {
+                smin = smin.min(2.0 / den);
+            }
+        }
+    }
+    smin
+}
+
+fn break_err(s: &Solver<'_, RveMaterial>, e: macro_fem::material::MaterialError) -> FemError {
+    FemError::Numerical {
+        what: e.0,
+        location: "break pass".into(),
+        when: format!(
+            "after load step {} at λ = {:.6e}",
+            s.reports.len(),
+            s.lambda
+        ),
+    }
+}
+
+/// Follows `path`; `on_step` sees every converged step (after its break rounds; for
+/// [`LoadPath::Events`] before the breaking it triggers, with the breaks of the previous event).
 pub fn drive<'a>(
     problem: &Biaxial,
     model: &'a Model,
@@ -139,6 +199,49 @@ pub fn drive<'a>(
     let none = StepBreaks::default();
     let end = match path {
         LoadPath::Newton { steps } => s.solve_to(1.0, steps, |s, r| on_step(s, r, &none))?,
+        LoadPath::Events {
+            max_increment,
+            tolerance,
+            max_lambda,
+            stop_fraction,
+        } => {
+            if s.preload_constant_parts(|s, r| on_step(s, r, &none))? == PathEnd::MaxSteps {
+                return Ok((s, PathEnd::MaxSteps));
+            }
+            let mut peak: f64 = 0.0;
+            let mut br = StepBreaks::default();
+            loop {
+                if s.reports.len() >= options.max_steps {
+                    break PathEnd::MaxSteps;
+                }
+                let scale = critical_scale(material, &s.committed);
+                let mut target = s.lambda + max_increment;
+                if s.lambda > 0.0 && scale.is_finite() {
+                    target = target.min(s.lambda * scale * (1.0 + tolerance));
+                }
+                let target = target.min(max_lambda);
+                s.solve_to(target, 1, |_, _| {})?;
+                let rep = s.reports.last().cloned().expect("a step was taken");
+                on_step(&s, &rep, &br);
+                let f = problem.force(&s);
+                peak = peak.max(f);
+                if (peak > 0.0 && f < stop_fraction * peak) || s.lambda >= max_lambda - 1e-12 {
+                    break PathEnd::Completed;
+                }
+                let pass = material
+                    .break_pass(&mut s.committed)
+                    .map_err(|e| break_err(&s, e))?;
+                br = StepBreaks {
+                    rounds: usize::from(pass.bonds > 0),
+                    bonds: pass.bonds,
+                    fallbacks: pass.fallbacks,
+                    iterations: 0,
+                };
+                if pass.bonds > 0 {
+                    br.iterations = s.reequilibrate()?.iterations;
+                }
+            }
+        }
         LoadPath::ArcLength {
             opts,
             stop_fraction,
@@ -171,18 +274,9 @@ pub fn drive<'a>(
                 s.solve_to(target, 1, |_, _| {})?;
                 let mut br = StepBreaks::default();
                 loop {
-                    let pass =
-                        material
-                            .break_pass(&mut s.committed)
-                            .map_err(|e| FemError::Numerical {
-                                what: e.0,
-                                location: "break pass".into(),
-                                when: format!(
-                                    "after load step {} at λ = {:.6e}",
-                                    s.reports.len(),
-                                    s.lambda
-                                ),
-                            })?;
+                    let pass = material
+                        .break_pass(&mut s.committed)
+                        .map_err(|e| break_err(&s, e))?;
                     if pass.bonds == 0 {
                         break;
                     }
@@ -353,16 +447,20 @@ pub fn rve_grid(material: &RveMaterial, index: usize, state: &RveState) -> Grid 
     g
 }
 
-/// Runs a `kind = "fe2"` scene (module docs).
-pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
-    let start = Instant::now();
-    let loaded: Loaded<Fe2Scene> = scene::load(src, "fe2")?;
-    let sc = &loaded.scene;
-    let name = loaded.name.clone();
-    let threads = sc.run.effective_threads();
-    let out = OutDir::create(&args.out_dir(&loaded.stem))?;
-    std::fs::write(out.file("scene.toml"), &loaded.effective_toml)
-        .map_err(|e| FedemError::io(out.file("scene.toml"), e))?;
+/// Everything a `kind = "fe2"` scene defines: the macro problem and model, the RVE material,
+/// the solver options and the load path.
+#[derive(Debug)]
+pub struct Setup {
+    pub problem: Biaxial,
+    pub model: Model,
+    pub material: RveMaterial,
+    pub options: SolverOptions,
+    pub path: LoadPath,
+}
+
+/// Builds the [`Setup`] of a validated scene (`name` for messages). Builds the RVE
+/// realizations in the current rayon pool.
+pub fn setup(sc: &Fe2Scene, name: &str) -> Result<Setup> {
     let problem = Biaxial {
         width: sc.geometry.width,
         height: sc.geometry.height,
@@ -372,7 +470,7 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         top_displacement: sc.loading.top_displacement,
         confinement: sc.loading.confinement,
     };
-    let model = problem.model().map_err(|e| fem_err(&name, e))?;
+    let model = problem.model().map_err(|e| fem_err(name, e))?;
     let spec = sc.rve.spec();
     let how = if sc.rve.realization.as_deref() == Some("per_point") {
         Realizations::PerPoint(model.n_gauss())
@@ -384,15 +482,13 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         radius: i.radius,
         factor: i.factor,
     });
-    let mut material =
-        output::with_threads(threads, || RveMaterial::new(spec, sc.seed, how, weakening))
-            .map_err(|e| FedemError::input(&name, Some(&format!("rve.{}", e.key)), e.rule))?;
-    material.breaking = if sc.solver.method == "newton" {
+    let mut material = RveMaterial::new(spec, sc.seed, how, weakening)
+        .map_err(|e| FedemError::input(name, Some(&format!("rve.{}", e.key)), e.rule))?;
+    material.breaking = if sc.solver.method != "arclength" {
         BreakingMode::Staggered
     } else {
         BreakingMode::InSolve
     };
-    let material = material;
     let options = SolverOptions {
         max_iterations: sc.solver.max_iterations,
         tol_residual: sc.solver.tol_residual,
@@ -401,7 +497,14 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         max_steps: sc.run.max_steps.min(usize::MAX as u64) as usize,
         ..Default::default()
     };
-    let path = if sc.solver.method == "newton" {
+    let path = if sc.solver.method == "events" {
+        LoadPath::Events {
+            max_increment: 1.0 / sc.solver.steps as f64,
+            tolerance: sc.solver.event_tolerance,
+            max_lambda: sc.solver.max_load_factor,
+            stop_fraction: sc.solver.stop_fraction,
+        }
+    } else if sc.solver.method == "newton" {
         LoadPath::Staggered {
             steps: sc.solver.steps,
             max_lambda: sc.solver.max_load_factor,
@@ -418,6 +521,33 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             max_lambda: sc.solver.max_load_factor,
         }
     };
+    Ok(Setup {
+        problem,
+        model,
+        material,
+        options,
+        path,
+    })
+}
+
+/// Runs a `kind = "fe2"` scene (module docs).
+pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
+    let start = Instant::now();
+    let loaded: Loaded<Fe2Scene> = scene::load(src, "fe2")?;
+    let sc = &loaded.scene;
+    let name = loaded.name.clone();
+    let threads = sc.run.effective_threads();
+    let out = OutDir::create(&args.out_dir(&loaded.stem))?;
+    std::fs::write(out.file("scene.toml"), &loaded.effective_toml)
+        .map_err(|e| FedemError::io(out.file("scene.toml"), e))?;
+    let Setup {
+        problem,
+        model,
+        material,
+        options,
+        path,
+    } = output::with_threads(threads, || setup(sc, &name))?;
+    let spec = material.spec;
     let dir = out.path().to_path_buf();
     let mut mesh_series = Series::default();
     let mut gauss_series = Series::default();

@@ -28,7 +28,10 @@
 //! method = "newton"                # "newton": displacement steps Δλ = 1/steps with staggered
 //!                                  #   bond breaking and macro re-equilibration (default);
 //!                                  # "arclength": bonds break inside the RVE evaluations
-//! steps = 20                       # newton: load steps to λ = 1
+//!                                  # "events": event-driven path (fe2::LoadPath::Events):
+//!                                  #   λ scaled to the next bond failure, may decrease
+//! steps = 20                       # newton: load steps to λ = 1; events: Δλ ≤ 1/steps
+//! event_tolerance = 0.01           # events: overshoot of the critical λ
 //! max_break_rounds = 200           # newton: break passes per step before giving up
 //! initial_load_factor = 0.02       # arclength: first arc as a fraction of λ = 1
 //! stop_fraction = 0.6              # stop below this fraction of the peak force
@@ -133,6 +136,12 @@ pub struct SolverSection {
     pub max_cutbacks: usize,
     #[serde(default = "rounds")]
     pub max_break_rounds: usize,
+    #[serde(default = "event_tol")]
+    pub event_tolerance: f64,
+}
+
+fn event_tol() -> f64 {
+    0.01
 }
 
 fn newton() -> String {
@@ -179,6 +188,7 @@ impl Default for SolverSection {
             tol_increment: tol_u(),
             max_cutbacks: cutbacks(),
             max_break_rounds: rounds(),
+            event_tolerance: event_tol(),
         }
     }
 }
@@ -282,9 +292,17 @@ impl Validate for Fe2Scene {
         );
         let s = &self.solver;
         v.check(
-            s.method == "arclength" || s.method == "newton",
+            ["arclength", "newton", "events"].contains(&s.method.as_str()),
             "solver.method",
-            format!("must be \"arclength\" or \"newton\" (got \"{}\")", s.method),
+            format!(
+                "must be \"newton\", \"events\" or \"arclength\" (got \"{}\")",
+                s.method
+            ),
+        );
+        v.check(
+            s.event_tolerance > 0.0 && s.event_tolerance < 0.5,
+            "solver.event_tolerance",
+            format!("must lie in (0, 0.5) (got {})", s.event_tolerance),
         );
         v.check(s.steps >= 1, "solver.steps", "must be ≥ 1");
         v.check(
