@@ -1,0 +1,205 @@
+//! End to end: `fedem run` of the embedded default FE² scene (completes, peak then softening,
+//! a localized band, the summary.json contract, VTK and PNG outputs), the hard cases (an
+//! avalanche of bond failures inside one macro increment, Newton divergence → exit 3 with
+//! `stopped_by = "failure: …"`), and bad input → exit 2.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fedem-fe2-{}-{name}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    d
+}
+
+/// `fedem run [args] --out DIR` → (exit code, stderr, summary.json or Null, DIR).
+fn run(name: &str, args: &[&str]) -> (i32, String, serde_json::Value, PathBuf) {
+    let out = tmp(name);
+    let o = Command::new(env!("CARGO_BIN_EXE_fedem"))
+        .env("FEDEM_PROGRESS", "0")
+        .arg("run")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    let summary = std::fs::read_to_string(out.join("summary.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .unwrap_or(serde_json::Value::Null);
+    (o.status.code().unwrap_or(-1), err, summary, out)
+}
+
+fn f(v: &serde_json::Value, k: &str) -> f64 {
+    v["results"][k]
+        .as_f64()
+        .unwrap_or_else(|| panic!("results.{k} missing"))
+}
+
+/// The default scene: completes, its force peaks and then softens over several steps (the
+/// peak is neither the first nor the last point, at least 10 steps after it, final/peak < 0.6),
+/// λ decreases at least once (the snap-back is followed, not jumped), damage is localized in a
+/// band much narrower than the specimen (width < 1/4 of 4 cm, fewer than 15 % of the Gauss
+/// points damaged), and the outputs exist.
+#[test]
+fn default_scene_peaks_softens_and_localizes() {
+    let (code, err, s, out) = run("default", &["--set", "run.threads=2"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(s["stopped_by"], "completed");
+    for k in [
+        "fedem_version",
+        "command",
+        "scene",
+        "scene_sha256",
+        "seed",
+        "threads",
+        "wall_s",
+        "curve",
+        "counts",
+        "results",
+    ] {
+        assert!(!s[k].is_null(), "summary.json lacks {k}");
+    }
+    assert_eq!(s["threads"], 2);
+    let y: Vec<f64> = s["curve"]["y"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let x: Vec<f64> = s["curve"]["x"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let (ipk, peak) = y
+        .iter()
+        .copied()
+        .enumerate()
+        .fold((0, 0.0), |a, (i, v)| if v > a.1 { (i, v) } else { a });
+    assert!((peak - f(&s, "peak_force")).abs() <= 1e-12 * peak);
+    assert!(ipk > 1 && ipk + 10 < y.len(), "peak at {ipk} of {}", y.len());
+    let ratio = f(&s, "final_over_peak");
+    assert!(ratio < 0.6, "final/peak {ratio}");
+    assert!(
+        x.windows(2).any(|w| w[1] < w[0]),
+        "the top displacement never decreases: no snap-back followed"
+    );
+    let band = f(&s, "band_width");
+    assert!(band > 0.0 && band < 1.0, "band width {band} cm");
+    let ngp = s["counts"]["gauss_points"].as_f64().unwrap();
+    let damaged = f(&s, "damaged_gauss_points");
+    assert!(
+        damaged > 0.0 && damaged < 0.15 * ngp,
+        "{damaged} of {ngp} points damaged"
+    );
+    assert!(s["counts"]["broken_bonds"].as_u64().unwrap() > 0);
+    for file in [
+        "load_curve.png",
+        "damage.png",
+        "fe2.pvd",
+        "gauss.pvd",
+        "rve_0.pvd",
+    ] {
+        assert!(out.join(file).exists(), "{file} missing");
+    }
+    let steps = s["steps"].as_array().unwrap();
+    assert_eq!(steps.len() as u64, s["counts"]["steps"].as_u64().unwrap());
+}
+
+/// An avalanche inside one macro increment: the staggered Newton path with coarse steps jumps
+/// past the peak, the bonds of a whole band fail at one λ; the run handles it by break passes
+/// and macro re-equilibrations and reports it in steps[] (bonds_broken_in_step, break_rounds).
+/// Capping the break passes at 2 turns the same avalanche into exit 3 naming the step.
+#[test]
+fn an_avalanche_inside_one_increment_is_handled_and_reported() {
+    let sets = [
+        "--set",
+        "solver.method=\"newton\"",
+        "--set",
+        "solver.steps=10",
+        "--set",
+        "mesh.nx=4",
+        "--set",
+        "mesh.ny=8",
+        "--set",
+        "output.vtk=false",
+    ];
+    let (code, err, s, _) = run("avalanche", &sets);
+    assert_eq!(code, 0, "{err}");
+    let steps = s["steps"].as_array().unwrap();
+    let big = steps
+        .iter()
+        .map(|st| {
+            (
+                st["bonds_broken_in_step"].as_u64().unwrap(),
+                st["break_rounds"].as_u64().unwrap(),
+            )
+        })
+        .max()
+        .unwrap();
+    let bonds = s["counts"]["bonds"].as_u64().unwrap();
+    eprintln!("largest step: {} bonds in {} rounds (of {bonds})", big.0, big.1);
+    assert!(big.0 as f64 > 0.01 * bonds as f64 && big.1 >= 3, "{big:?}");
+    let mut capped = sets.to_vec();
+    capped.extend(["--set", "solver.max_break_rounds=2"]);
+    let (code, err, s, _) = run("avalanche_capped", &capped);
+    assert_eq!(code, 3, "{err}");
+    let why = s["stopped_by"].as_str().unwrap();
+    assert!(
+        why.starts_with("failure: ") && why.contains("did not settle") && why.contains("load step"),
+        "{why}"
+    );
+}
+
+/// Newton divergence: iterations capped at 1 and no cut-back, the first damaged step (which
+/// needs 2) fails: exit 3, summary.json written with stopped_by "failure: …" naming the load
+/// step, and the curve up to the failure.
+#[test]
+fn newton_divergence_exits_3_naming_the_step() {
+    let (code, err, s, _) = run(
+        "diverge",
+        &[
+            "--set",
+            "solver.max_iterations=1",
+            "--set",
+            "solver.max_cutbacks=0",
+            "--set",
+            "mesh.nx=4",
+            "--set",
+            "mesh.ny=8",
+            "--set",
+            "output.vtk=false",
+        ],
+    );
+    assert_eq!(code, 3, "{err}");
+    let why = s["stopped_by"].as_str().unwrap();
+    assert!(
+        why.starts_with("failure: ") && why.contains("no convergence") && why.contains("load step"),
+        "{why}"
+    );
+    assert!(s["curve"]["x"].as_array().unwrap().len() >= 2);
+}
+
+/// Bad input → exit 2 naming the key: a second-gradient RVE under the micropolar macro
+/// formulation, a classical element, NaN and non-positive values, an unknown method.
+#[test]
+fn bad_input_exits_2_naming_the_key() {
+    for (set, key) in [
+        ("rve.order=\"gradient\"", "rve.order"),
+        ("mesh.element=\"Q4\"", "mesh.element"),
+        ("loading.top_displacement=nan", "loading.top_displacement"),
+        ("geometry.width=-1.0", "geometry.width"),
+        ("imperfection.factor=nan", "imperfection.factor"),
+        ("solver.event_tolerance=0.9", "solver.event_tolerance"),
+        ("solver.method=\"dynamic\"", "solver.method"),
+        ("rve.size=2", "rve.size"),
+        ("solver.bogus=1", "bogus"),
+    ] {
+        let (code, err, _, _) = run("bad", &["--set", set]);
+        assert_eq!(code, 2, "{set}: {err}");
+        assert!(err.contains(key), "{set}: message does not name {key}: {err}");
+    }
+}
