@@ -80,7 +80,11 @@ fn default_scene_peaks_softens_and_localizes() {
         .enumerate()
         .fold((0, 0.0), |a, (i, v)| if v > a.1 { (i, v) } else { a });
     assert!((peak - f(&s, "peak_force")).abs() <= 1e-12 * peak);
-    assert!(ipk > 1 && ipk + 10 < y.len(), "peak at {ipk} of {}", y.len());
+    assert!(
+        ipk > 1 && ipk + 10 < y.len(),
+        "peak at {ipk} of {}",
+        y.len()
+    );
     let ratio = f(&s, "final_over_peak");
     assert!(ratio < 0.6, "final/peak {ratio}");
     assert!(
@@ -141,7 +145,10 @@ fn an_avalanche_inside_one_increment_is_handled_and_reported() {
         .max()
         .unwrap();
     let bonds = s["counts"]["bonds"].as_u64().unwrap();
-    eprintln!("largest step: {} bonds in {} rounds (of {bonds})", big.0, big.1);
+    eprintln!(
+        "largest step: {} bonds in {} rounds (of {bonds})",
+        big.0, big.1
+    );
     assert!(big.0 as f64 > 0.01 * bonds as f64 && big.1 >= 3, "{big:?}");
     let mut capped = sets.to_vec();
     capped.extend(["--set", "solver.max_break_rounds=2"]);
@@ -200,6 +207,9 @@ fn bad_input_exits_2_naming_the_key() {
     ] {
         let (code, err, _, _) = run("bad", &["--set", set]);
         assert_eq!(code, 2, "{set}: {err}");
-        assert!(err.contains(key), "{set}: message does not name {key}: {err}");
+        assert!(
+            err.contains(key),
+            "{set}: message does not name {key}: {err}"
+        );
     }
 }

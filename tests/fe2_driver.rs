@@ -106,7 +106,10 @@ fn elastic_fe2_equals_the_condensed_linear_law() {
         let mut s = Solver::new(&su.model, &su.material, su.options).unwrap();
         s.solve_to(lam, 2, |_, _| {}).unwrap();
         let scale = fe2::critical_scale(&su.material, &s.committed);
-        assert!(scale > 1.0, "a bond is critical at λ = {lam}: scale {scale}");
+        assert!(
+            scale > 1.0,
+            "a bond is critical at λ = {lam}: scale {scale}"
+        );
         assert_eq!(fe2::broken_bonds(&s.committed), 0);
         (s.u.clone(), su.problem.force(&s))
     });
@@ -160,7 +163,11 @@ fn one_and_two_threads_give_bitwise_the_same_run() {
         assert_eq!(x.0.to_bits(), y.0.to_bits());
         assert_eq!(x.1.to_bits(), y.1.to_bits());
     }
-    assert!(ra.2.iter().zip(&rb.2).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(
+        ra.2.iter()
+            .zip(&rb.2)
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
     assert!(ra.1 == rb.1, "RVE histories differ");
 }
 
@@ -197,20 +204,42 @@ fn a_rejected_and_retried_step_equals_never_having_tried() {
         let mut fresh = to_damaged(&su, 8);
         let lam0 = tried.lambda;
         let target = lam0 * 1.05;
-        let before = (tried.committed.clone(), tried.u.clone(), tried.f_int.clone());
+        let before = (
+            tried.committed.clone(),
+            tried.u.clone(),
+            tried.f_int.clone(),
+        );
         tried.options.max_iterations = 0;
         tried.options.max_cutbacks = 0;
         let err = tried.solve_to(target, 1, |_, _| {});
         assert!(err.is_err(), "the capped step must be rejected");
         assert_eq!(tried.lambda.to_bits(), lam0.to_bits());
         assert!(tried.committed == before.0, "RVE histories changed");
-        assert!(tried.u.iter().zip(&before.1).all(|(a, b)| a.to_bits() == b.to_bits()));
-        assert!(tried.f_int.iter().zip(&before.2).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(
+            tried
+                .u
+                .iter()
+                .zip(&before.1)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        assert!(
+            tried
+                .f_int
+                .iter()
+                .zip(&before.2)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
         tried.options = su.options;
         tried.solve_to(target, 1, |_, _| {}).unwrap();
         fresh.solve_to(target, 1, |_, _| {}).unwrap();
         assert!(tried.committed == fresh.committed, "retried ≠ never tried");
-        assert!(tried.u.iter().zip(&fresh.u).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(
+            tried
+                .u
+                .iter()
+                .zip(&fresh.u)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
     });
 }
 
@@ -261,4 +290,53 @@ fn newton_rate_elastic_and_first_damaged_step() {
             }
         });
     }
+}
+
+/// A macro increment too large for the RVE: with the RVE Newton capped at 2 iterations and no
+/// dynamic-relaxation fallback, the RVEs whose freed particles come into contact cannot follow
+/// a 200 % increment from the damaged state in one go; the step is cut back (reported) and
+/// recovers. Bonds do not break inside the evaluations (staggered mode) and the contacts are
+/// frictionless, so the end state is path-independent: it equals the state reached in 8 small
+/// steps to 1e-8 relative in u and in the reaction (both converged to 1e-11 relative residual;
+/// the bound allows the conditioning of the damaged system).
+#[test]
+fn a_too_large_increment_is_cut_back_and_recovers_the_small_step_state() {
+    let mut sets: Vec<&str> = SMALL.to_vec();
+    sets.push("solver.tol_residual=1e-11");
+    let su = setup(2, &sets);
+    sets.extend(["rve.newton.max_iterations=2", "rve.fallback=false"]);
+    let capped = setup(2, &sets);
+    with_threads(2, || {
+        // The damaged state, reached with the normal RVE solver, handed to solvers that use
+        // the capped one (the same realization: same seed and geometry).
+        let damaged = to_damaged(&su, 10);
+        let start = |s: &mut Solver<'_, RveMaterial>| {
+            s.committed.clone_from(&damaged.committed);
+            s.u.clone_from(&damaged.u);
+            s.f_int.clone_from(&damaged.f_int);
+            s.lambda = damaged.lambda;
+        };
+        let mut big = Solver::new(&capped.model, &capped.material, capped.options).unwrap();
+        let mut small = Solver::new(&su.model, &su.material, su.options).unwrap();
+        start(&mut big);
+        start(&mut small);
+        let target = damaged.lambda * 3.0;
+        let mut cut = Vec::new();
+        big.solve_to(target, 1, |_, r| cut.push(r.cutbacks))
+            .unwrap();
+        small.solve_to(target, 8, |_, _| {}).unwrap();
+        eprintln!("large increment: cut-backs per step {cut:?}");
+        assert!(cut[0] > 0, "the large increment was not cut back: {cut:?}");
+        assert!(cut.len() > 1);
+        assert_eq!(big.lambda.to_bits(), small.lambda.to_bits());
+        let du: Vec<f64> = big.u.iter().zip(&small.u).map(|(a, b)| a - b).collect();
+        let err = max_abs(&du) / max_abs(&small.u);
+        let (fb, fs) = (su.problem.force(&big), su.problem.force(&small));
+        let err_f = (fb - fs).abs() / fs.abs();
+        eprintln!("cut-back vs small steps: u {err:.3e}, reaction {err_f:.3e}");
+        assert!(
+            err <= 1e-8 && err_f <= 1e-8,
+            "u {err:.3e}, reaction {err_f:.3e}"
+        );
+    });
 }
