@@ -1,0 +1,226 @@
+//! FE² benchmarks (issue 7, benchmark (b) and (c)); a bench binary, not criterion: one
+//! measurement is a whole FE² run of seconds.
+//!
+//! (b) Wall time per load step against the Gauss-point count (macro mesh) and the RVE size, on
+//!     1 and 2 threads in the same run, and the parallel efficiency t₁ / (2 t₂). The run is the
+//!     default scene's event-driven path for a fixed number of steps (elastic steps, then the
+//!     first bond failures: damaged RVEs solved by Newton), medians of `REPEATS` runs.
+//! (c) Speed versus error: the reaction at λ = `LAMBDA_C` (past the first bond failures in the
+//!     weakened disc; staggered Newton path in 12 steps) over RVE size and macro mesh, against
+//!     the fine FE² reference (16 × 32 elements, RVE_9), next to the wall time (2 threads).
+//!
+//! `cargo bench -p coupling --bench fe2 -- OUT_DIR` writes `fe2_scaling.csv`,
+//! `fe2_speed_error.csv`, `fe2.md` (both tables) and `fe2_scaling.png`,
+//! `fe2_speed_error.png` to OUT_DIR (default `scripts/bench/results/fe2`).
+
+use coupling::fe2::{self, LoadPath, Setup};
+use coupling::output::with_threads;
+use coupling::scene::fe2::Fe2Scene;
+use coupling::scene::{self, Override, SceneSource};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
+const REPEATS: usize = 3;
+const STEPS_B: usize = 12;
+const LAMBDA_C: f64 = 0.06;
+
+fn setup(threads: usize, sets: &[String]) -> Setup {
+    let ov = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    let src = SceneSource::embedded(DEFAULT_SCENE, ov);
+    let loaded = scene::load::<Fe2Scene>(&src, "fe2").unwrap();
+    with_threads(threads, || fe2::setup(&loaded.scene, "default").unwrap())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Wall time per step of `STEPS_B` event-driven steps (setup excluded) and the broken bonds.
+fn time_per_step(su: &Setup, threads: usize) -> (f64, usize) {
+    let mut opts = su.options;
+    opts.max_steps = STEPS_B;
+    with_threads(threads, || {
+        let t = Instant::now();
+        let (s, _) = fe2::drive(
+            &su.problem,
+            &su.model,
+            &su.material,
+            opts,
+            su.path,
+            |_, _, _| {},
+        )
+        .unwrap();
+        (
+            t.elapsed().as_secs_f64() / s.reports.len() as f64,
+            fe2::broken_bonds(&s.committed),
+        )
+    })
+}
+
+/// Reaction at λ = LAMBDA_C (staggered path, 12 steps) and wall time (setup included).
+fn reaction(sets: &[String], threads: usize) -> (f64, f64, usize) {
+    let t = Instant::now();
+    let su = setup(threads, sets);
+    let path = LoadPath::Staggered {
+        steps: (12.0 / LAMBDA_C).round() as usize,
+        max_lambda: LAMBDA_C,
+        stop_fraction: 1e-9,
+        max_rounds: 200,
+    };
+    let (f, nb) = with_threads(threads, || {
+        let (s, _) = fe2::drive(
+            &su.problem,
+            &su.model,
+            &su.material,
+            su.options,
+            path,
+            |_, _, _| {},
+        )
+        .unwrap();
+        (su.problem.force(&s), fe2::broken_bonds(&s.committed))
+    });
+    (f, t.elapsed().as_secs_f64(), nb)
+}
+
+fn sets(nx: usize, size: u32) -> Vec<String> {
+    vec![
+        format!("mesh.nx={nx}"),
+        format!("mesh.ny={}", 2 * nx),
+        format!("rve.size={size}"),
+        "output.vtk=false".into(),
+    ]
+}
+
+fn plot(path: PathBuf, title: &str, xl: &str, yl: &str, series: Vec<meshes::plot::Series>) {
+    let p = meshes::plot::LinePlot {
+        title: title.into(),
+        x_label: xl.into(),
+        y_label: yl.into(),
+        series,
+        log_x: true,
+        log_y: true,
+    };
+    p.write(&path, (900, 600))
+        .unwrap_or_else(|e| panic!("{}: {}", e.path, e.message));
+}
+
+fn main() {
+    let out = std::env::args()
+        .skip(1)
+        .find(|a| !a.starts_with('-'))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("scripts/bench/results/fe2"));
+    std::fs::create_dir_all(&out).unwrap();
+    let mut md = String::new();
+    // (b)
+    let mut csv = String::from(
+        "nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,broken_bonds\n",
+    );
+    writeln!(md, "### (b) FE² wall time per load step ({STEPS_B} event-driven steps of the default scene, medians of {REPEATS})\n").unwrap();
+    md.push_str("| mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken |\n|---|---|---|---|---|---|---|---|---|\n");
+    let mut scaling: Vec<meshes::plot::Series> = Vec::new();
+    for size in [5u32, 7, 9] {
+        let mut xs = Vec::new();
+        let mut ys = Vec::new();
+        for nx in [2usize, 4, 8] {
+            let su = setup(2, &sets(nx, size));
+            let ngp = su.model.n_gauss();
+            let np = su.material.realization(0).len();
+            let mut t1 = Vec::new();
+            let mut t2 = Vec::new();
+            let mut nb = 0;
+            for _ in 0..REPEATS {
+                t1.push(time_per_step(&su, 1).0);
+                let r = time_per_step(&su, 2);
+                t2.push(r.0);
+                nb = r.1;
+            }
+            let (m1, m2) = (median(t1), median(t2));
+            let eff = m1 / (2.0 * m2);
+            eprintln!(
+                "(b) {nx}x{} RVE_{size}: {m1:.4} s / {m2:.4} s per step, efficiency {eff:.3}",
+                2 * nx
+            );
+            writeln!(
+                csv,
+                "{nx},{},{ngp},{size},{np},{m1:.6},{m2:.6},{:.4},{eff:.4},{nb}",
+                2 * nx,
+                m1 / m2
+            )
+            .unwrap();
+            writeln!(
+                md,
+                "| {nx}×{} | {ngp} | RVE_{size} | {np} | {m1:.4} | {m2:.4} | {:.2} | {:.0} % | {nb} |",
+                2 * nx,
+                m1 / m2,
+                100.0 * eff
+            )
+            .unwrap();
+            xs.push(ngp as f64);
+            ys.push(m2);
+        }
+        scaling.push(meshes::plot::Series {
+            name: format!("RVE_{size}, 2 threads"),
+            x: xs,
+            y: ys,
+            points: true,
+        });
+    }
+    std::fs::write(out.join("fe2_scaling.csv"), &csv).unwrap();
+    plot(
+        out.join("fe2_scaling.png"),
+        "FE² wall time per load step (2 threads)",
+        "Gauss points",
+        "s per step",
+        scaling,
+    );
+    // (c)
+    let (f_ref, t_ref, nb_ref) = reaction(&sets(16, 9), 2);
+    eprintln!("(c) reference 16x32 RVE_9: {f_ref:.6} kN in {t_ref:.1} s ({nb_ref} bonds broken)");
+    let mut csv = format!(
+        "nx,ny,rve_size,reaction_kN,rel_error,wall_s,broken_bonds\n16,32,9,{f_ref:.8},0,{t_ref:.3},{nb_ref}\n"
+    );
+    writeln!(md, "\n### (c) speed versus error: reaction at λ = {LAMBDA_C} (top displacement {:.4} cm) against the 16×32 / RVE_9 reference ({f_ref:.5} kN, {t_ref:.1} s), 2 threads\n", LAMBDA_C * 0.16).unwrap();
+    md.push_str("| mesh | RVE | reaction (kN) | relative error | wall time (s) | bonds broken |\n|---|---|---|---|---|---|\n");
+    let mut se: Vec<meshes::plot::Series> = Vec::new();
+    for nx in [2usize, 4, 8] {
+        let mut xs = Vec::new();
+        let mut ys = Vec::new();
+        for size in [5u32, 7, 9] {
+            let (f, t, nb) = reaction(&sets(nx, size), 2);
+            let err = (f - f_ref).abs() / f_ref.abs();
+            eprintln!(
+                "(c) {nx}x{} RVE_{size}: {f:.6} kN, error {err:.3e}, {t:.2} s",
+                2 * nx
+            );
+            writeln!(csv, "{nx},{},{size},{f:.8},{err:.6e},{t:.3},{nb}", 2 * nx).unwrap();
+            writeln!(
+                md,
+                "| {nx}×{} | RVE_{size} | {f:.5} | {err:.2e} | {t:.2} | {nb} |",
+                2 * nx
+            )
+            .unwrap();
+            xs.push(t);
+            ys.push(err.max(1e-16));
+        }
+        se.push(meshes::plot::Series {
+            name: format!("{nx}×{} elements, RVE_5/7/9", 2 * nx),
+            x: xs,
+            y: ys,
+            points: true,
+        });
+    }
+    std::fs::write(out.join("fe2_speed_error.csv"), &csv).unwrap();
+    plot(
+        out.join("fe2_speed_error.png"),
+        "FE² reaction error vs wall time (reference 16×32, RVE_9)",
+        "wall time (s)",
+        "relative reaction error",
+        se,
+    );
+    std::fs::write(out.join("fe2.md"), &md).unwrap();
+    println!("{md}");
+}
