@@ -5,13 +5,16 @@
 //!     1 and 2 threads in the same run, and the parallel efficiency t₁ / (2 t₂). The run is the
 //!     default scene's event-driven path for a fixed number of steps (elastic steps, then the
 //!     first bond failures: damaged RVEs solved by Newton), medians of `REPEATS` runs.
-//! (c) Speed versus error: the reaction at λ = `LAMBDA_C` (past the first bond failures in the
-//!     weakened disc; staggered Newton path in 12 steps) over RVE size and macro mesh, against
+//! (c) Speed versus error: the reaction at λ = `LAMBDA_C` (the elastic regime of every
+//!     configuration: near and past the peak the reaction jumps with the first failures, which
+//!     occur at a different λ on each mesh, so a reaction error there measures nothing;
+//!     staggered Newton path in 12 steps) over RVE size and macro mesh, against
 //!     the fine FE² reference (16 × 32 elements, RVE_9), next to the wall time (2 threads).
 //!
 //! `cargo bench -p coupling --bench fe2 -- OUT_DIR` writes `fe2_scaling.csv`,
 //! `fe2_speed_error.csv`, `fe2.md` (both tables) and `fe2_scaling.png`,
-//! `fe2_speed_error.png` to OUT_DIR (default `scripts/bench/results/fe2`).
+//! `fe2_speed_error.png` to OUT_DIR (default `scripts/bench/results/fe2` relative to the working directory, which `cargo bench` sets to `coupling/`; the script passes an absolute path); with `--c-only` only
+//! (c), its table in `fe2_c.md`.
 
 use coupling::fe2::{self, LoadPath, Setup};
 use coupling::output::with_threads;
@@ -24,7 +27,7 @@ use std::time::Instant;
 const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
 const REPEATS: usize = 3;
 const STEPS_B: usize = 12;
-const LAMBDA_C: f64 = 0.06;
+const LAMBDA_C: f64 = 0.03;
 
 fn setup(threads: usize, sets: &[String]) -> Setup {
     let ov = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
@@ -115,17 +118,23 @@ fn main() {
         .unwrap_or_else(|| PathBuf::from("scripts/bench/results/fe2"));
     std::fs::create_dir_all(&out).unwrap();
     let mut md = String::new();
+    let c_only = std::env::args().any(|a| a == "--c-only");
     // (b)
     let mut csv = String::from(
         "nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,broken_bonds\n",
     );
-    writeln!(md, "### (b) FE² wall time per load step ({STEPS_B} event-driven steps of the default scene, medians of {REPEATS})\n").unwrap();
-    md.push_str("| mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken |\n|---|---|---|---|---|---|---|---|---|\n");
+    if !c_only {
+        writeln!(md, "### (b) FE² wall time per load step ({STEPS_B} event-driven steps of the default scene, medians of {REPEATS})\n").unwrap();
+        md.push_str("| mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken |\n|---|---|---|---|---|---|---|---|---|\n");
+    }
     let mut scaling: Vec<meshes::plot::Series> = Vec::new();
     for size in [5u32, 7, 9] {
         let mut xs = Vec::new();
         let mut ys = Vec::new();
         for nx in [2usize, 4, 8] {
+            if c_only {
+                break;
+            }
             let su = setup(2, &sets(nx, size));
             let ngp = su.model.n_gauss();
             let np = su.material.realization(0).len();
@@ -169,14 +178,16 @@ fn main() {
             points: true,
         });
     }
-    std::fs::write(out.join("fe2_scaling.csv"), &csv).unwrap();
-    plot(
-        out.join("fe2_scaling.png"),
-        "FE² wall time per load step (2 threads)",
-        "Gauss points",
-        "s per step",
-        scaling,
-    );
+    if !c_only {
+        std::fs::write(out.join("fe2_scaling.csv"), &csv).unwrap();
+        plot(
+            out.join("fe2_scaling.png"),
+            "FE² wall time per load step (2 threads)",
+            "Gauss points",
+            "s per step",
+            scaling,
+        );
+    }
     // (c)
     let (f_ref, t_ref, nb_ref) = reaction(&sets(16, 9), 2);
     eprintln!("(c) reference 16x32 RVE_9: {f_ref:.6} kN in {t_ref:.1} s ({nb_ref} bonds broken)");
@@ -221,6 +232,7 @@ fn main() {
         "relative reaction error",
         se,
     );
-    std::fs::write(out.join("fe2.md"), &md).unwrap();
+    let name = if c_only { "fe2_c.md" } else { "fe2.md" };
+    std::fs::write(out.join(name), &md).unwrap();
     println!("{md}");
 }

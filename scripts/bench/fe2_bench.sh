@@ -4,4 +4,4 @@
 # Writes scripts/bench/results/fe2/{fe2.md, fe2_scaling.csv, fe2_speed_error.csv, *.png}.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-FEDEM_PROGRESS=0 cargo bench -p coupling --bench fe2 -- scripts/bench/results/fe2
+FEDEM_PROGRESS=0 cargo bench -p coupling --bench fe2 -- "$PWD/scripts/bench/results/fe2" "$@"
