@@ -102,6 +102,7 @@ fn default_scene_peaks_softens_and_localizes() {
     assert!(s["counts"]["broken_bonds"].as_u64().unwrap() > 0);
     for file in [
         "load_curve.png",
+        "force_by_step.png",
         "damage.png",
         "fe2.pvd",
         "gauss.pvd",

@@ -12,7 +12,7 @@
 //! Outputs ([`run`]): `fe2.pvd` (u, φ at the nodes), `gauss.pvd` (T, M, ε̄, κ, the RVE damage
 //! indicator = broken-bond fraction, broken bonds, energy density, fluctuation, fallback at the
 //! Gauss points), `rve_<k>.pvd` (particle snapshots of chosen Gauss points' RVEs with their
-//! fluctuation vectors and bonds), `load_curve.png`, `damage.png` (the element-mean damage:
+//! fluctuation vectors and bonds), `load_curve.png`, `force_by_step.png`, `damage.png` (the element-mean damage:
 //! the shear band), `summary.json`.
 
 use crate::commands::SceneArgs;
@@ -773,7 +773,12 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                 PathEnd::Completed => StoppedBy::Completed,
                 PathEnd::MaxSteps => StoppedBy::MaxSteps,
             };
-            plot_curve(&curve, &out.file("load_curve.png"), peak)?;
+            plot_curve(
+                &curve,
+                &out.file("load_curve.png"),
+                &out.file("force_by_step.png"),
+                peak,
+            )?;
             damage_map(&model, &s.committed, &out.file("damage.png"))?;
             summary.wall_s = start.elapsed().as_secs_f64();
             summary.write(&out)?;
@@ -828,24 +833,51 @@ pub fn gauss_areas(model: &Model) -> Vec<f64> {
     area
 }
 
-fn plot_curve(c: &Curve, path: &Path, peak: f64) -> Result<()> {
+/// The load–displacement curve (the path in step order as a line, the converged states as
+/// markers) to `path`, and the force against the step number to `by_step` (the event-driven
+/// path goes back and forth in displacement after the peak; by step it reads as a curve).
+fn plot_curve(c: &Curve, path: &Path, by_step: &Path, peak: f64) -> Result<()> {
+    let io = |e: meshes::plot::PlotError| FedemError::Io {
+        path: e.path.clone().into(),
+        source: std::io::Error::other(e.message),
+    };
     let plot = meshes::plot::LinePlot {
         title: format!("FE² load curve (peak {peak:.4} kN)"),
         x_label: c.x_label.clone(),
         y_label: c.y_label.clone(),
+        series: vec![
+            meshes::plot::Series {
+                name: "path (step order)".into(),
+                x: c.x.clone(),
+                y: c.y.clone(),
+                points: false,
+            },
+            meshes::plot::Series {
+                name: "converged steps".into(),
+                x: c.x.clone(),
+                y: c.y.clone(),
+                points: true,
+            },
+        ],
+        log_x: false,
+        log_y: false,
+    };
+    plot.write(path, (900, 600)).map_err(io)?;
+    let steps: Vec<f64> = (0..c.y.len()).map(|i| i as f64).collect();
+    let plot = meshes::plot::LinePlot {
+        title: format!("FE² force by load step (peak {peak:.4} kN)"),
+        x_label: "load step".into(),
+        y_label: c.y_label.clone(),
         series: vec![meshes::plot::Series {
             name: "FE² (DEM RVEs)".into(),
-            x: c.x.clone(),
+            x: steps,
             y: c.y.clone(),
             points: true,
         }],
         log_x: false,
         log_y: false,
     };
-    plot.write(path, (900, 600)).map_err(|e| FedemError::Io {
-        path: e.path.clone(),
-        source: std::io::Error::other(e.message),
-    })
+    plot.write(by_step, (900, 600)).map_err(io)
 }
 
 /// The element-mean RVE damage (broken-bond fraction) over the reference mesh.
