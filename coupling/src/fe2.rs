@@ -838,7 +838,7 @@ pub fn gauss_areas(model: &Model) -> Vec<f64> {
 /// path goes back and forth in displacement after the peak; by step it reads as a curve).
 fn plot_curve(c: &Curve, path: &Path, by_step: &Path, peak: f64) -> Result<()> {
     let io = |e: meshes::plot::PlotError| FedemError::Io {
-        path: e.path.clone().into(),
+        path: e.path.clone(),
         source: std::io::Error::other(e.message),
     };
     let plot = meshes::plot::LinePlot {
