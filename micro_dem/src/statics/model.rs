@@ -179,7 +179,20 @@ pub struct AssemblyStats {
     pub force_sum: f64,
     /// Active elements.
     pub elements: usize,
+    /// The unbalanced force that round-off alone leaves at a DOF: [`ROUND_OFF_FACTOR`] `· ε ·`
+    /// the largest `Σ_b |K_ab| |q_b|` of a beam (moment rows over the length scale, as in the
+    /// residual norms of [`super::newton`]; for co-rotational beams `|q_b|` includes the
+    /// reference position, from which the deformation is computed). Under a rigid motion the
+    /// element forces are pure cancellation noise of this size, so a residual below it is
+    /// equilibrium however small the mean force is. A contact in action contributes
+    /// `ROUND_OFF_FACTOR · ε · E_p |x|` (its overlap area is known to `ε |x|` times its length):
+    /// a contact closing to zero overlap (unloading a damaged RVE, where Newton on the
+    /// vanishing tangent of a corner contact converges only linearly) ends there.
+    pub round_off: f64,
 }
+
+/// A few elements meet at a DOF and each contributes a rounding error of `ε Σ|K||q|`.
+pub const ROUND_OFF_FACTOR: f64 = 64.0;
 
 impl AssemblyStats {
     /// Mean interaction force (0 if nothing acts).
@@ -500,6 +513,27 @@ impl StaticModel {
                 }
             };
             let ra: [f64; 6] = r.into();
+            let qe = gather(q, b.i, b.j);
+            let mut mag = [0.0; 6];
+            for (c, m) in mag.iter_mut().enumerate() {
+                *m = qe[c].abs();
+            }
+            if self.params.kinematics == BondKinematics::Corotational {
+                mag[0] += b.x_i0.x.abs();
+                mag[1] += b.x_i0.y.abs();
+                mag[3] += b.x_j0.x.abs();
+                mag[4] += b.x_j0.y.abs();
+            }
+            for a in 0..6 {
+                // Moment rows in the residual's scaling (divided by the length scale).
+                let w = if a % 3 == 2 {
+                    1.0 / self.length_scale
+                } else {
+                    1.0
+                };
+                let s: f64 = w * (0..6).map(|c| b.k0[(a, c)].abs() * mag[c]).sum::<f64>();
+                st.round_off = st.round_off.max(ROUND_OFF_FACTOR * f64::EPSILON * s);
+            }
             st.energy += energy;
             st.force_sum += (ra[0] * ra[0] + ra[1] * ra[1]).sqrt();
             st.elements += 1;
@@ -523,6 +557,15 @@ impl StaticModel {
             let Some(c) = self.contact(&law, p, &qe) else {
                 continue;
             };
+            // The overlap comes from vertex positions known to ε|x|: its area, hence f_n, to
+            // about ε |x| L E_p / d ≈ ε |x| E_p.
+            let xs = (self.x0[p.i] + Vec2::new(qe[0], qe[1]))
+                .norm()
+                .max((self.x0[p.j] + Vec2::new(qe[3], qe[4])).norm())
+                .max(self.length_scale);
+            st.round_off = st
+                .round_off
+                .max(ROUND_OFF_FACTOR * f64::EPSILON * law.e_p * xs);
             st.energy += c.energy;
             st.force_sum += c.f_n.abs();
             st.elements += 1;

@@ -8,7 +8,9 @@
 //! these sizes), followed by a backtracking line search on the scaled residual 2-norm
 //! (moments divided by the mean particle diameter, so forces and moments weigh alike).
 //! Converged when `max |r_f| ≤ tol · F̄` (scaled the same way), `F̄` the mean force of the
-//! active elements.
+//! active elements, or when `max |r_f|` is below the round-off floor of the element forces
+//! ([`super::model::AssemblyStats::round_off`]): under a rigid motion `F̄` itself is round-off
+//! and the relative criterion alone can never be met.
 //!
 //! A singular `K_ff` (a particle that lost every bond and touches nothing; a mechanism) shows
 //! as a vanishing pivot; the step is then taken with `K_ff + μ I`, `μ` = [`REGULARIZATION`] of
@@ -445,11 +447,13 @@ pub(crate) fn residual_norms(r: &[f64], pres: &Prescribed, ls: f64) -> (f64, f64
     (mx, s2.sqrt())
 }
 
-/// `res / F̄` with the conventions of the module docs (0 when nothing acts and nothing is
-/// unbalanced).
+/// `res / F̄` with the conventions of the module docs (0 when nothing is unbalanced beyond
+/// round-off, [`AssemblyStats::round_off`]).
 pub(crate) fn relative(res: f64, stats: &AssemblyStats) -> f64 {
     let f = stats.mean_force();
-    if res == 0.0 {
+    // Below the round-off floor (e.g. a rigid motion, where every force is cancellation
+    // noise) the state is in equilibrium to working precision.
+    if res <= stats.round_off {
         0.0
     } else if f > 0.0 {
         res / f
