@@ -771,7 +771,10 @@ pub fn evaluate(
     to.broken.clone_from(&from.broken);
     to.g = [0.0; 10];
     to.g[..m].copy_from_slice(&g[..m]);
+    // The linear cache is the implicit solver's factorization reused; the explicit solver
+    // (the reference it is measured against) always relaxes.
     if let Some(lin) = &real.linear
+        && spec.solver.kind == SolverKind::Implicit
         && !from.broken.iter().any(|b| *b)
         && let Some(resp) = tangent::linear_response(real, lin, rule, g, &mut to.q)
     {

@@ -1,0 +1,308 @@
+//! Implicit (Newton) and explicit (dynamic relaxation) RVE solvers on the same loading path;
+//! the hard cases: a granular RVE at low confinement, a stalled Newton solve, an avalanche of
+//! bond failures in one evaluation.
+
+mod rve_common;
+
+use coupling::rve::material::{Realizations, RveMaterial};
+use coupling::rve::tangent::micropolar_g;
+use coupling::rve::{
+    Cohesion, Configuration, Realization, RveFailure, RveSpec, SolverKind, SolverSpec, evaluate,
+};
+use macro_fem::material::{GaussPointId, Kinematics, Material};
+use micro_dem::statics::{NewtonOptions, RelaxOptions, StaticsError};
+use rve_common::*;
+use std::sync::atomic::Ordering;
+
+fn relax_spec(spec: &RveSpec, tol: f64) -> RveSpec {
+    RveSpec {
+        solver: SolverSpec {
+            kind: SolverKind::Relax,
+            relax: RelaxOptions {
+                tol,
+                ..spec.solver.relax
+            },
+            ..spec.solver
+        },
+        ..*spec
+    }
+}
+
+/// `|a − b| / |b|` over the given components of Σ.
+fn rel(a: &[f64], b: &[f64], idx: &[usize]) -> f64 {
+    let n: f64 = idx
+        .iter()
+        .map(|&k| (a[k] - b[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let d: f64 = idx.iter().map(|&k| b[k].powi(2)).sum::<f64>().sqrt();
+    n / d
+}
+
+const T_ROWS: [usize; 4] = [0, 1, 2, 3];
+const M_ROWS: [usize; 2] = [5, 6];
+
+/// The same monotonic path (40 steps of a generic micropolar direction, every step from the
+/// previous committed state, bonds breaking one event at a time) by Newton and by dynamic
+/// relaxation (tol 1e-9 of the mean force, the default). Up to the first failure T and M agree
+/// within 1e-6 (the issue asks 1e-4: DR stops at a residual of 1e-9 F̄, so its stress error
+/// is ~1e-9 times the condition of the interior stiffness — measured 3e-11..1e-10), and the
+/// failure sequences — bond ids in order, over the whole path — are identical. After failures
+/// the states stay within 1e-6 as well (measured ≤ 3e-10).
+#[test]
+fn implicit_and_relaxation_agree_along_a_loading_path() {
+    for (size, seed) in [(7, 7), (7, 11)] {
+        let spec = beam_spec(size);
+        let rs = relax_spec(&spec, 1e-9);
+        let real = Realization::build(&spec, seed).unwrap();
+        let rule = rule_of(&spec);
+        let mut ci = Configuration::virgin(&real);
+        let mut ce = ci.clone();
+        let dir = [1.0, 0.3, 0.1, -0.2, 0.05, 0.1, -0.07];
+        let (mut seq_i, mut seq_e) = (Vec::new(), Vec::new());
+        let mut first_failure = None;
+        let (mut worst_before, mut worst_after) = (0.0f64, 0.0f64);
+        for step in 1..=40 {
+            let mut g = [0.0; 10];
+            for k in 0..7 {
+                g[k] = 1e-3 * step as f64 * dir[k];
+            }
+            let (ri, ni) = eval(&real, &spec, rule.as_ref(), &g, &ci);
+            let (re, ne) = eval(&real, &rs, rule.as_ref(), &g, &ce);
+            assert!(
+                !re.linear,
+                "the explicit solver relaxes, never the linear cache"
+            );
+            seq_i.extend(ri.events.iter().map(|e| e.bond));
+            seq_e.extend(re.events.iter().map(|e| e.bond));
+            if first_failure.is_none() && !ri.events.is_empty() {
+                first_failure = Some(step);
+            }
+            let d = rel(&re.sigma, &ri.sigma, &T_ROWS).max(rel(&re.sigma, &ri.sigma, &M_ROWS));
+            let dt = {
+                let ti = [ri.t[0][0], ri.t[0][1], ri.t[1][0], ri.t[1][1]];
+                let te = [re.t[0][0], re.t[0][1], re.t[1][0], re.t[1][1]];
+                rel(&te, &ti, &[0, 1, 2, 3])
+            };
+            let dm = rel(&re.m, &ri.m, &[0, 1]);
+            let d = d.max(dt).max(dm);
+            if first_failure.is_none() {
+                worst_before = worst_before.max(d);
+            } else {
+                worst_after = worst_after.max(d);
+            }
+            ci = ni;
+            ce = ne;
+        }
+        let ff = first_failure.expect("the path must reach bond failure");
+        println!(
+            "RVE_{size} seed {seed}: first failure at step {ff}, {} failures; T, M relative difference {worst_before:.2e} before, {worst_after:.2e} after",
+            seq_i.len()
+        );
+        assert!(
+            ff > 5 && seq_i.len() >= 10,
+            "a path with an elastic part and failures"
+        );
+        assert!(
+            worst_before <= 1e-6,
+            "before the first failure: {worst_before:e}"
+        );
+        assert!(worst_after <= 1e-6, "after: {worst_after:e}");
+        assert_eq!(seq_i, seq_e, "failure sequences");
+    }
+}
+
+/// A non-cohesive granular RVE (contacts only, frictionless at rest) at low confinement.
+/// * In tension nothing touches: the stiffness vanishes. The answer is the exact one — T = 0,
+///   M = 0, a zero tangent — with `regularized` set (the singular interior was solved with the
+///   damped step of `statics::newton`), never NaN, from both solvers.
+/// * Unloaded (the Voronoi cells touch with zero overlap): T = 0 to round-off.
+/// * Under a small isotropic compression (1e-4) the contact network carries load: T11, T22 < 0,
+///   a positive C11, both solvers agree within 1e-6.
+#[test]
+fn granular_rve_at_low_confinement() {
+    let spec = RveSpec {
+        cohesion: Cohesion::None,
+        ..beam_spec(7)
+    };
+    let real = Realization::build(&spec, 7).unwrap();
+    assert!(real.model.bonds().is_empty() && real.linear.is_none());
+    let v = Configuration::virgin(&real);
+    for sp in [spec, relax_spec(&spec, 1e-9)] {
+        for g in [
+            micropolar_g([[1e-3, 0.0], [0.0, 1e-3]], 0.0, [0.0; 2]),
+            micropolar_g([[1e-3, 4e-4], [0.0, 2e-4]], 1e-4, [1e-4, 0.0]),
+        ] {
+            let (r, _) = eval(&real, &sp, None, &g, &v);
+            assert_eq!(r.contacts, 0);
+            assert!(r.regularized, "a floating interior is reported");
+            assert!(r.sigma.iter().chain(&r.tangent).all(|x| *x == 0.0));
+            assert!(r.t.iter().flatten().chain(&r.m).all(|x| *x == 0.0));
+        }
+        let (r0, _) = eval(&real, &sp, None, &[0.0; 10], &v);
+        assert!(r0.t.iter().flatten().all(|x| x.abs() < 1e-12), "{:?}", r0.t);
+    }
+    let g = micropolar_g([[-1e-4, 0.0], [0.0, -1e-4]], 0.0, [0.0; 2]);
+    let (ri, _) = eval(&real, &spec, None, &g, &v);
+    let (re, _) = eval(&real, &relax_spec(&spec, 1e-9), None, &g, &v);
+    let d = rel(&re.sigma, &ri.sigma, &T_ROWS);
+    println!(
+        "granular, compression 1e-4: T = {:?}, {} contacts, Newton {} iterations, DR {} steps, difference {d:.2e}",
+        ri.t, ri.contacts, ri.iterations, re.iterations
+    );
+    assert!(ri.t[0][0] < 0.0 && ri.t[1][1] < 0.0 && ri.tangent[0] > 0.0);
+    assert!(ri.sigma.iter().chain(&ri.tangent).all(|x| x.is_finite()));
+    assert!(d <= 1e-6, "{d:e}");
+}
+
+/// A Newton solve that stalls (here: the granular RVE's contact problem with the iteration
+/// budget cut to 3, where it needs ~11) falls back to dynamic relaxation from the predictor:
+/// the response says so (`fallback`), the material's `fallbacks` counter and the state's
+/// `fallback` history value count it, and the answer equals the converged Newton one within
+/// 1e-6. Without the fallback the evaluation fails with Newton's report (iterations, residual).
+#[test]
+fn stalled_newton_falls_back_to_relaxation() {
+    let base = RveSpec {
+        cohesion: Cohesion::None,
+        ..beam_spec(7)
+    };
+    let stalling = RveSpec {
+        solver: SolverSpec {
+            newton: NewtonOptions {
+                max_iterations: 3,
+                ..base.solver.newton
+            },
+            ..base.solver
+        },
+        ..base
+    };
+    let real = Realization::build(&base, 7).unwrap();
+    let v = Configuration::virgin(&real);
+    let g = micropolar_g([[-1e-3, 2e-4], [0.0, -5e-4]], 0.0, [0.0; 2]);
+    let (good, _) = eval(&real, &base, None, &g, &v);
+    assert!(!good.fallback && good.iterations > 3);
+    let (fb, _) = eval(&real, &stalling, None, &g, &v);
+    assert!(fb.fallback, "the response reports the fallback");
+    let d = rel(&fb.sigma, &good.sigma, &T_ROWS);
+    println!(
+        "fallback: difference to Newton {d:.2e} ({} DR steps)",
+        fb.iterations
+    );
+    assert!(d <= 1e-6, "{d:e}");
+    // Through the material: the counter and the history value.
+    let mat = RveMaterial::new(stalling, 7, Realizations::Shared, None).unwrap();
+    let gp = GaussPointId {
+        element: 0,
+        element_id: 1,
+        point: 0,
+        index: 0,
+        x: [0.0, 0.0],
+    };
+    let st0 = mat.initial_state(&gp);
+    let mut st1 = st0.clone();
+    let kin = Kinematics::Micropolar {
+        h: [[-1e-3, 2e-4], [0.0, -5e-4]],
+        phi: 0.0,
+        kappa: [0.0; 2],
+    };
+    mat.evaluate(&gp, &kin, &st0, &mut st1).unwrap();
+    assert_eq!(mat.counters.fallbacks.load(Ordering::Relaxed), 1);
+    let mut hist = Vec::new();
+    mat.history_values(&st1, &mut hist);
+    let k = mat
+        .history_names()
+        .iter()
+        .position(|n| *n == "fallback")
+        .unwrap();
+    assert_eq!(hist[k], 1.0);
+    // No fallback allowed: a clear failure.
+    let strict = RveSpec {
+        solver: SolverSpec {
+            fallback: false,
+            ..stalling.solver
+        },
+        ..stalling
+    };
+    let mut to = v.clone();
+    let err = evaluate(&real, &strict, None, &g, &v, &mut to).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            RveFailure::Statics {
+                source: StaticsError::NotConverged { iterations: 3, .. },
+                ..
+            }
+        ),
+        "{err}"
+    );
+    println!("without fallback: {err}");
+}
+
+/// An avalanche: one evaluation of an intact RVE at a tension far past failure (H11 = 0.15,
+/// five times the bonds' ε_max). Bonds break one event at a time with re-equilibration: each
+/// event had p > 1 in elongation when it was removed, no intact bond is critical at the end,
+/// the stress is finite and below the elastic prediction; the explicit solver breaks the same
+/// bonds in the same order. With `max_events` below the count the evaluation stops with the
+/// avalanche report instead of a partial result.
+#[test]
+fn avalanche_of_bond_failures_in_one_evaluation() {
+    let spec = beam_spec(7);
+    let real = Realization::build(&spec, 7).unwrap();
+    let rule = rule_of(&spec).unwrap();
+    let v = Configuration::virgin(&real);
+    let g = micropolar_g([[0.15, 0.02], [0.0, 0.03]], 0.0, [0.0; 2]);
+    let (r, cfg) = eval(&real, &spec, Some(&rule), &g, &v);
+    let (re, _) = eval(&real, &relax_spec(&spec, 1e-10), Some(&rule), &g, &v);
+    let nb = real.model.bonds().len();
+    let lin = &real.linear.as_ref().unwrap().c;
+    let t11_elastic: f64 = (0..7).map(|j| lin[j] * g[j]).sum();
+    println!(
+        "avalanche: {} of {nb} bonds broke in one evaluation; T11 = {:.4e} (elastic {t11_elastic:.4e}); DR broke {}",
+        r.events.len(),
+        r.t[0][0],
+        re.events.len()
+    );
+    assert!(r.events.len() * 4 >= nb, "an avalanche: {}", r.events.len());
+    assert!(r.events.iter().all(|e| e.p > 1.0 && e.eps >= 0.0));
+    assert_eq!(r.broken_total, r.events.len());
+    for b in 0..nb {
+        if !cfg.broken[b] {
+            assert!(
+                !real.model.breaking(b, &cfg.q, &rule).broken,
+                "bond {b} left critical"
+            );
+        }
+    }
+    assert!(r.sigma.iter().chain(&r.tangent).all(|x| x.is_finite()));
+    assert!(
+        r.t[0][0] < 0.5 * t11_elastic,
+        "{} vs {t11_elastic}",
+        r.t[0][0]
+    );
+    let seq: Vec<usize> = r.events.iter().map(|e| e.bond).collect();
+    let seq_e: Vec<usize> = re.events.iter().map(|e| e.bond).collect();
+    assert_eq!(seq, seq_e, "implicit and explicit failure sequences");
+    let limited = RveSpec {
+        solver: SolverSpec {
+            newton: NewtonOptions {
+                max_events: 5,
+                ..spec.solver.newton
+            },
+            ..spec.solver
+        },
+        ..spec
+    };
+    let mut to = v.clone();
+    let err = evaluate(&real, &limited, Some(&rule), &g, &v, &mut to).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            RveFailure::Statics {
+                source: StaticsError::Avalanche { limit: 5 },
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("avalanche"));
+}
