@@ -1,0 +1,257 @@
+//! `fedem rve`: the JSON contract, the hard cases it reports, and bad input → exit 2 naming the
+//! key and the rule.
+
+use std::process::{Command, Output};
+
+fn fedem(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fedem"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn scene(name: &str) -> String {
+    format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+fn exit2(args: &[&str], must_name: &[&str]) {
+    let out = fedem(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(
+        out.stdout.is_empty(),
+        "{args:?}: no partial result on stdout"
+    );
+    for s in must_name {
+        assert!(
+            err.contains(s),
+            "{args:?}: the message must name `{s}`: {err}"
+        );
+    }
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn json_probe_has_the_contract_fields() {
+    let beam = scene("rve_beam.toml");
+    let v = json(&fedem(&[
+        "rve",
+        &beam,
+        "--H",
+        "0.001,0,0,-0.0005",
+        "--kappa",
+        "0.001,0",
+        "--json",
+    ]));
+    for key in [
+        "T",
+        "M",
+        "tangent",
+        "energy_density",
+        "fluctuation_norm",
+        "fallback",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    let t = v["tangent"].as_array().unwrap();
+    assert_eq!(t.len(), 7);
+    assert!(t.iter().all(|r| r.as_array().unwrap().len() == 7));
+    // σ = C g for the intact (linear) RVE: T11 from the tangent's first row.
+    let g = [0.001, 0.0, 0.0, -0.0005, 0.0, 0.001, 0.0];
+    let row: Vec<f64> = t[0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let t11: f64 = row.iter().zip(&g).map(|(a, b)| a * b).sum();
+    let t11_out = v["T"][0][0].as_f64().unwrap();
+    assert!(
+        (t11 - t11_out).abs() <= 1e-12 * t11_out.abs(),
+        "{t11} vs {t11_out}"
+    );
+    assert_eq!(v["linear"], true);
+    // The gradient order reports Q and a 10 × 10 tangent.
+    let v = json(&fedem(&[
+        "rve",
+        &beam,
+        "--set",
+        "rve.order=\"gradient\"",
+        "--H",
+        "0.001,0,0,0",
+        "--G",
+        "0,0.001,0,0,0,0",
+        "--json",
+    ]));
+    assert_eq!(v["tangent"].as_array().unwrap().len(), 10);
+    assert!(v.get("Q").is_some());
+}
+
+#[test]
+fn granular_tension_and_stalled_newton_are_reported() {
+    let gran = scene("rve_granular.toml");
+    // Tension: nothing touches, the stiffness vanishes: exact zeros, flagged, no NaN.
+    let v = json(&fedem(&["rve", &gran, "--H", "0.001,0,0,0.001", "--json"]));
+    assert_eq!(v["regularized"], true);
+    assert_eq!(v["contacts"], 0);
+    assert_eq!(v["T"][0][0].as_f64(), Some(0.0));
+    // Compression with Newton's budget cut: dynamic relaxation takes over and says so.
+    let v = json(&fedem(&[
+        "rve",
+        &gran,
+        "--H",
+        "-0.001,0.0002,0,-0.0005",
+        "--set",
+        "rve.newton.max_iterations=3",
+        "--json",
+    ]));
+    assert_eq!(v["fallback"], true);
+    assert!(v["T"][0][0].as_f64().unwrap() < 0.0);
+    // …and without the fallback it is a numerical failure (exit 3) saying where.
+    let out = fedem(&[
+        "rve",
+        &gran,
+        "--H",
+        "-0.001,0.0002,0,-0.0005",
+        "--set",
+        "rve.newton.max_iterations=3",
+        "--set",
+        "rve.fallback=false",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("not reached") && err.contains("rve_granular.toml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn rve_too_small_for_the_order_is_exit_2() {
+    let beam = scene("rve_beam.toml");
+    for size in ["3", "4"] {
+        exit2(
+            &[
+                "rve",
+                &beam,
+                "--H",
+                "0.001,0,0,0",
+                "--set",
+                "rve.order=\"gradient\"",
+                "--set",
+                &format!("rve.size={size}"),
+            ],
+            &[
+                "rve_beam.toml",
+                "rve.size",
+                "too small for the gradient order",
+            ],
+        );
+    }
+    exit2(
+        &["rve", &beam, "--H", "0.001,0,0,0", "--set", "rve.size=2"],
+        &["rve.size"],
+    );
+}
+
+#[test]
+fn non_finite_kinematics_is_exit_2() {
+    let beam = scene("rve_beam.toml");
+    exit2(&["rve", &beam, "--H", "0.001,NaN,0,0"], &["--H", "finite"]);
+    exit2(
+        &["rve", &beam, "--H", "0.001,0,0,0", "--phi", "NaN"],
+        &["--phi", "finite"],
+    );
+    exit2(
+        &["rve", &beam, "--H", "0.001,0,0,0", "--kappa", "0,inf"],
+        &["--kappa", "finite"],
+    );
+    exit2(
+        &[
+            "rve",
+            &beam,
+            "--set",
+            "rve.order=\"gradient\"",
+            "--H",
+            "0,0,0,0",
+            "--G",
+            "0,0,0,0,0,NaN",
+        ],
+        &["--G", "finite"],
+    );
+}
+
+#[test]
+fn mismatched_formulation_and_rve_type_is_exit_2() {
+    let beam = scene("rve_beam.toml");
+    // A second gradient handed to a micropolar RVE, a microrotation to a gradient RVE.
+    exit2(
+        &["rve", &beam, "--H", "0.001,0,0,0", "--G", "0,0.001,0,0,0,0"],
+        &["--G", "micropolar"],
+    );
+    exit2(
+        &[
+            "rve",
+            &beam,
+            "--set",
+            "rve.order=\"gradient\"",
+            "--H",
+            "0.001,0,0,0",
+            "--phi",
+            "0.001",
+        ],
+        &["--phi", "gradient"],
+    );
+    exit2(
+        &[
+            "rve",
+            &beam,
+            "--set",
+            "rve.order=\"gradient\"",
+            "--H",
+            "0.001,0,0,0",
+            "--kappa",
+            "0.001,0",
+        ],
+        &["--kappa", "gradient"],
+    );
+    // Minimal boundary conditions exist for the micropolar order only.
+    exit2(
+        &[
+            "rve",
+            &beam,
+            "--set",
+            "rve.order=\"gradient\"",
+            "--set",
+            "rve.boundary=\"minimal\"",
+            "--H",
+            "0.001,0,0,0",
+        ],
+        &["rve.boundary"],
+    );
+    // A micropolar macro formulation with gradient RVEs (`fedem run`, kind = "fe2").
+    exit2(
+        &[
+            "run",
+            &scene("default.toml"),
+            "--set",
+            "rve.order=\"gradient\"",
+            "--out",
+            &std::env::temp_dir()
+                .join(format!("fedem-rve-cli-{}", std::process::id()))
+                .to_string_lossy(),
+        ],
+        &["rve.order", "micropolar"],
+    );
+}
