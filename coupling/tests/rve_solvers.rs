@@ -236,6 +236,73 @@ fn stalled_newton_falls_back_to_relaxation() {
         "{err}"
     );
     println!("without fallback: {err}");
+    // Fallback allowed but the relaxation cannot finish either: both reports.
+    let hopeless = RveSpec {
+        solver: SolverSpec {
+            relax: RelaxOptions {
+                max_steps: 10,
+                ..stalling.solver.relax
+            },
+            ..stalling.solver
+        },
+        ..stalling
+    };
+    let err = evaluate(&real, &hopeless, None, &g, &v, &mut to).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            RveFailure::FallbackFailed {
+                newton: StaticsError::NotConverged { iterations: 3, .. },
+                relax: StaticsError::NotConverged { iterations: 10, .. },
+            }
+        ),
+        "{err}"
+    );
+    println!("fallback failing too: {err}");
+}
+
+/// Newton converges quadratically on a geometrically nonlinear RVE (co-rotational beams,
+/// strain 1e-2): once the relative residual is below 1e-2, each iterate is at most
+/// `10 r_k²` until round-off (a quadratic rate with a modest constant; a wrong tangent gives
+/// a linear rate, `r_{k+1}/r_k` ≈ const, and fails this).
+#[test]
+fn newton_converges_quadratically() {
+    use micro_dem::statics::{Workspace, equilibrate};
+    let spec = RveSpec {
+        kinematics: micro_dem::statics::BondKinematics::Corotational,
+        ..beam_spec(7)
+    };
+    let real = Realization::build(&spec, 7).unwrap();
+    let g = micropolar_g([[0.01, 0.003], [0.001, -0.002]], 0.0005, [0.001, -0.0007]);
+    let mut q = vec![0.0; real.model.n_dofs()];
+    real.affine(&g, &mut q);
+    let mut ws = Workspace::new(&real.model, &real.pres, 0);
+    let broken = vec![false; real.model.bonds().len()];
+    let opts = NewtonOptions {
+        tol: 1e-15,
+        ..NewtonOptions::default()
+    };
+    let rep = equilibrate(
+        &real.model,
+        &mut q,
+        &broken,
+        &real.pres,
+        None,
+        &opts,
+        &mut ws,
+    )
+    .unwrap();
+    println!("Newton residuals: {:?}", rep.residuals);
+    let r = &rep.residuals;
+    assert!(r.len() >= 3 && r.len() <= 8, "{r:?}");
+    let mut checked = 0;
+    for k in 0..r.len() - 1 {
+        if r[k] < 1e-2 && r[k + 1] > 1e-13 {
+            assert!(r[k + 1] <= 10.0 * r[k] * r[k], "iterate {k}: {r:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 1, "{r:?}");
 }
 
 /// An avalanche: one evaluation of an intact RVE at a tension far past failure (H11 = 0.15,

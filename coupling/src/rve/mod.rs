@@ -674,6 +674,12 @@ pub enum RveFailure {
         solver: &'static str,
         source: StaticsError,
     },
+    /// Newton stalled and the dynamic relaxation it fell back to failed too.
+    #[error("implicit RVE solver (Newton): {newton}; its dynamic-relaxation fallback: {relax}")]
+    FallbackFailed {
+        newton: StaticsError,
+        relax: StaticsError,
+    },
 }
 
 /// One quasi-static solver of the RVE interior (the breaking loop calls it after every event).
@@ -711,6 +717,7 @@ pub fn equilibrate_breaking(
     let cons = cons.as_ref();
     let mut ws = Workspace::new(&real.model, &real.pres, cons.map_or(0, |c| c.rows()));
     let mut fallback = false;
+    let mut relax_error = None;
     let implicit = implicit::Implicit(spec.solver.newton);
     let relax = relax::Relax(spec.solver.relax);
     let max_events = spec.solver.newton.max_events;
@@ -735,19 +742,28 @@ pub fn equilibrate_breaking(
                         fallback = true;
                         relax
                             .equilibrate(&real.model, q, broken, &real.pres, cons, &mut ws)
-                            .map_err(|_| e)
+                            .map_err(|r| {
+                                relax_error = Some(r);
+                                e
+                            })
                     }
                     Err(e) => Err(e),
                 }
             }
         },
     )
-    .map_err(|source| RveFailure::Statics {
-        solver: match spec.solver.kind {
-            SolverKind::Implicit => implicit.name(),
-            SolverKind::Relax => relax.name(),
+    .map_err(|source| match relax_error.take() {
+        Some(relax) => RveFailure::FallbackFailed {
+            newton: source,
+            relax,
         },
-        source,
+        None => RveFailure::Statics {
+            solver: match spec.solver.kind {
+                SolverKind::Implicit => implicit.name(),
+                SolverKind::Relax => relax.name(),
+            },
+            source,
+        },
     })?;
     Ok((rep, fallback))
 }
