@@ -15,7 +15,8 @@
 //! order = "micropolar"            # "micropolar" | "gradient"
 //! boundary = "affine"             # "affine" (w̃ = 0 on ∂R) | "minimal" (∮ w̃ ⊗ n = 0, (9.21))
 //! adjust_volume = true            # contact stress adjusted by ∂R₁/∂R₂ (8.37)
-//! solver = "implicit"             # "implicit" (Newton) | "relax" (dynamic relaxation)
+//! solver = "implicit"             # "implicit" (Newton; an intact linear RVE by its cached
+//!                                 # linear response) | "relax" (dynamic relaxation, always)
 //! fallback = true                 # relax when Newton stalls
 //! realization = "shared"          # fe2: "shared" | "per_point" (seeded by the point index)
 //! [rve.beam]
