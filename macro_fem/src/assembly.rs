@@ -1520,7 +1520,38 @@ struct ElementOut {
     fe: Vec<f64>,
     energy: f64,
     error: Option<GaussFailure>,
+    /// The element's share m_aᵀ K_e m_b (a ≤ b, row-major upper triangle) of the mode Gram
+    /// matrix (empty unless modes are requested).
+    gram: Vec<f64>,
 }
+
+/// m_aᵀ K_e m_b for a ≤ b of element `e` into `gram` (upper triangle, row by row).
+fn element_gram(e: &Element, ke: &[f64], modes: &[Vec<f64>], gram: &mut [f64]) {
+    let nd = e.dofs.len();
+    let k = modes.len();
+    let mut me = [[0.0; MAX_DOFS]; MAX_MODES];
+    for (a, m) in modes.iter().enumerate() {
+        gather(e, m, &mut me[a][..nd]);
+    }
+    let mut c = 0;
+    for a in 0..k {
+        for bb in a..k {
+            let mut s = 0.0;
+            for i in 0..nd {
+                let mut r = 0.0;
+                for j in 0..nd {
+                    r += ke[i * nd + j] * me[bb][j];
+                }
+                s += me[a][i] * r;
+            }
+            gram[c] = s;
+            c += 1;
+        }
+    }
+}
+
+/// Most modes [`assemble_with_modes`] takes (the rigid candidates plus a scale mode).
+pub const MAX_MODES: usize = 6;
 
 /// Evaluates one element: internal force, tangent (if `with_k`), energy; trial states written.
 #[allow(clippy::too_many_arguments)]
@@ -1659,6 +1690,29 @@ pub fn assemble<M: Material>(
     with_k: bool,
     out: &mut Assembled,
 ) -> Result<(), GaussFailure> {
+    assemble_with_modes(model, material, u, committed, trial, with_k, &[], out).map(|_| ())
+}
+
+/// [`assemble`] that also returns the energy Gram matrix G_ab = m_aᵀ K m_b of the full
+/// (unconstrained) tangent for the full DOF vectors `modes` (at most [`MAX_MODES`]; the
+/// tangent is then always assembled), from the same element tangents in the same pass. The
+/// element shares are summed in element order, so G is bitwise what [`mode_gram`] gives.
+#[allow(clippy::too_many_arguments)]
+pub fn assemble_with_modes<M: Material>(
+    model: &Model,
+    material: &M,
+    u: &[f64],
+    committed: &[M::State],
+    trial: &mut [M::State],
+    with_k: bool,
+    modes: &[Vec<f64>],
+    out: &mut Assembled,
+) -> Result<Vec<Vec<f64>>, GaussFailure> {
+    assert!(modes.len() <= MAX_MODES, "at most {MAX_MODES} modes");
+    let nmodes = modes.len();
+    let with_k = with_k || nmodes > 0;
+    let ngram = nmodes * (nmodes + 1) / 2;
+    let mut g = vec![vec![0.0; nmodes]; nmodes];
     let nd = model.nd();
     let ngp = model.rule.len();
     out.f_int.iter_mut().for_each(|x| *x = 0.0);
@@ -1684,6 +1738,7 @@ pub fn assemble<M: Material>(
             fe: vec![0.0; nd],
             energy: 0.0,
             error: None,
+            gram: vec![0.0; ngram],
         })
         .collect();
     let mut start = 0;
@@ -1707,6 +1762,9 @@ pub fn assemble<M: Material>(
                     with_k,
                     buf,
                 );
+                if nmodes > 0 && buf.error.is_none() {
+                    element_gram(&model.elements[k], &buf.ke, modes, &mut buf.gram);
+                }
             });
         for (i, buf) in bufs[..cnt].iter().enumerate() {
             if let Some(err) = &buf.error {
@@ -1714,6 +1772,13 @@ pub fn assemble<M: Material>(
             }
             let e = &model.elements[start + i];
             out.energy += buf.energy;
+            let mut c = 0;
+            for a in 0..nmodes {
+                for bb in a..nmodes {
+                    g[a][bb] += buf.gram[c];
+                    c += 1;
+                }
+            }
             for (l, &d) in e.dofs.iter().enumerate() {
                 out.f_int[d] += buf.fe[l];
             }
@@ -1744,7 +1809,12 @@ pub fn assemble<M: Material>(
         }
         start = end;
     }
-    Ok(())
+    for a in 0..nmodes {
+        for bb in 0..a {
+            g[a][bb] = g[bb][a];
+        }
+    }
+    Ok(g)
 }
 
 /// `vᵀ K_e w` summed over elements for the rigid-mode candidates: the energy Gram matrix
@@ -1766,6 +1836,7 @@ pub fn mode_gram<M: Material>(
         fe: vec![0.0; nd],
         energy: 0.0,
         error: None,
+        gram: Vec::new(),
     };
     let mut me = vec![vec![0.0; nd]; k];
     for (ei, e) in model.elements.iter().enumerate() {

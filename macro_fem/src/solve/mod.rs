@@ -137,6 +137,10 @@ pub struct Solver<'a, M: Material> {
     pub f_int: Vec<f64>,
     /// Stored energy at the converged state.
     pub energy: f64,
+    /// `asm` holds the assembly (with the tangent) at `u` from the committed history, done by
+    /// the singularity checks of [`Solver::new`]: the first [`Solver::assemble_at`] at the
+    /// same `u` reuses it instead of repeating it.
+    pub(crate) fresh_assembly: bool,
 }
 
 impl<'a, M: Material> Solver<'a, M> {
@@ -192,29 +196,46 @@ impl<'a, M: Material> Solver<'a, M> {
             reports: Vec::new(),
             f_int: vec![0.0; model.dofs.n_dofs],
             energy: 0.0,
+            fresh_assembly: false,
         };
-        s.check_rigid_modes()?;
+        // One assembly at the unloaded state serves both checks (the mode Gram matrix is
+        // accumulated from the same element tangents) and the first Newton predictor.
+        let cand = model.rigid_candidates();
+        let mut modes: Vec<Vec<f64>> = cand.iter().map(|c| c.1.clone()).collect();
+        // A uniform stretch u_x = (x − x_c)/ext as the energy scale of a deformation mode
+        // (the rotation candidate's y-row holds (x − x_c)/ext).
+        let mut stretch = vec![0.0; model.dofs.n_dofs];
+        for d in model.dofs.u.iter().flatten() {
+            stretch[d[0]] = modes[2][d[1]];
+        }
+        modes.push(stretch);
+        let g = assembly::assemble_with_modes(
+            model,
+            material,
+            &s.u,
+            &s.committed,
+            &mut s.trial,
+            true,
+            &modes,
+            &mut s.asm,
+        )
+        .map_err(|f| FemError::Input(format!("material at the unloaded state: {}", f.message)))?;
+        modes.pop();
+        s.check_rigid_modes(&cand, &modes, &g)?;
         s.check_stiffness()?;
+        s.fresh_assembly = true;
         Ok(s)
     }
 
     /// Refuses a system in which a rigid mode (translation, rotation, constant φ when μ_c = 0)
-    /// is not removed by the prescribed DOFs.
-    fn check_rigid_modes(&mut self) -> Result<(), FemError> {
-        let cand = self.model.rigid_candidates();
-        let mut modes: Vec<Vec<f64>> = cand.iter().map(|c| c.1.clone()).collect();
-        // A uniform stretch u_x = (x − x_c)/ext as the energy scale of a deformation mode
-        // (the rotation candidate's y-row holds (x − x_c)/ext).
-        let mut stretch = vec![0.0; self.model.dofs.n_dofs];
-        for d in self.model.dofs.u.iter().flatten() {
-            stretch[d[0]] = modes[2][d[1]];
-        }
-        modes.push(stretch);
-        let g = assembly::mode_gram(self.model, self.material, &self.u, &self.committed, &modes)
-            .map_err(|f| {
-                FemError::Input(format!("material at the unloaded state: {}", f.message))
-            })?;
-        modes.pop();
+    /// is not removed by the prescribed DOFs: `g` is the energy Gram matrix of the candidates
+    /// `modes` (named in `cand`) plus, last, a uniform stretch as the energy scale.
+    fn check_rigid_modes(
+        &self,
+        cand: &[(&'static str, Vec<f64>)],
+        modes: &[Vec<f64>],
+        g: &[Vec<f64>],
+    ) -> Result<(), FemError> {
         let k = modes.len();
         let scale = g[k][k].max(1e-300);
         let gm = DMatrix::from_fn(k, k, |i, j| g[i][j]);
@@ -246,7 +267,7 @@ impl<'a, M: Material> Solver<'a, M> {
             }
             if blocked <= 1e-12 * total {
                 free_modes.push(describe_mode(
-                    &cand,
+                    cand,
                     &z.iter().cloned().collect::<Vec<_>>(),
                     &norm2,
                 ));
@@ -290,7 +311,7 @@ impl<'a, M: Material> Solver<'a, M> {
                             z[a] += w[j] * col[a];
                         }
                     }
-                    free_modes.push(describe_mode(&cand, &z, &norm2));
+                    free_modes.push(describe_mode(cand, &z, &norm2));
                 }
             }
         }
@@ -308,18 +329,9 @@ impl<'a, M: Material> Solver<'a, M> {
         Ok(())
     }
 
-    /// Refuses free DOFs without stiffness (e.g. φ with N = 0 and l_b = 0).
-    fn check_stiffness(&mut self) -> Result<(), FemError> {
-        assembly::assemble(
-            self.model,
-            self.material,
-            &self.u,
-            &self.committed,
-            &mut self.trial,
-            true,
-            &mut self.asm,
-        )
-        .map_err(|f| FemError::Input(format!("material at the unloaded state: {}", f.message)))?;
+    /// Refuses free DOFs without stiffness (e.g. φ with N = 0 and l_b = 0), from the tangent
+    /// of the last assembly.
+    fn check_stiffness(&self) -> Result<(), FemError> {
         let p = &self.model.pattern;
         let scale = self.asm.diag_scale.max(1e-300);
         for (dof, j) in self.model.free.iter().enumerate() {
@@ -425,6 +437,11 @@ impl<'a, M: Material> Solver<'a, M> {
 
     /// Assembles at `u` (tangent if needed and not reusable).
     pub(crate) fn assemble_at(&mut self, u: &[f64], with_k: bool) -> Result<(), AttemptFailure> {
+        // The checks' assembly is at `self.u` from `committed` with the tangent: the same
+        // result, bitwise, as assembling again (unless `u` differs).
+        if std::mem::take(&mut self.fresh_assembly) && u == self.u.as_slice() {
+            return Ok(());
+        }
         assembly::assemble(
             self.model,
             self.material,
