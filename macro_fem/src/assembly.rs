@@ -743,37 +743,109 @@ impl Model {
         self.dofs.fields.iter().map(FieldDef::local_dofs).sum()
     }
 
+    /// The CSC pattern of K_ff (rows sorted) and the element scatter maps. Column j holds
+    /// the free DOFs of the elements that contain DOF j; DOFs of one node (or one element)
+    /// contained in the same elements share that row list, so it is merged and sorted once per
+    /// such group and copied, and each element locates its rows once per group.
     fn build_pattern(&self) -> Pattern {
         let nd = self.nd();
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); self.n_free];
+        let nf = self.n_free;
+        let ne = self.elements.len();
+        let nn = self.nodes.len();
+        // Elements of each free DOF (CSR, in element order).
+        let mut ep = vec![0usize; nf + 1];
         for e in &self.elements {
-            for &dj in &e.dofs {
-                let Some(j) = self.free[dj] else { continue };
-                for &di in &e.dofs {
-                    if let Some(i) = self.free[di] {
-                        cols[j].push(i);
-                    }
+            for &d in &e.dofs {
+                if let Some(j) = self.free[d] {
+                    ep[j + 1] += 1;
                 }
             }
         }
-        let mut col_ptr = Vec::with_capacity(self.n_free + 1);
-        let mut row_idx = Vec::new();
+        for j in 0..nf {
+            ep[j + 1] += ep[j];
+        }
+        let mut el = vec![0usize; ep[nf]];
+        let mut fill = ep.clone();
+        for (k, e) in self.elements.iter().enumerate() {
+            for &d in &e.dofs {
+                if let Some(j) = self.free[d] {
+                    el[fill[j]] = k;
+                    fill[j] += 1;
+                }
+            }
+        }
+        let group = |d: usize| match self.dofs.owner[d] {
+            DofOwner::Node { node, .. } => node,
+            DofOwner::Element { element, .. } => nn + element,
+        };
+        let mut free_dof = vec![0usize; nf];
+        for (d, f) in self.free.iter().enumerate() {
+            if let Some(j) = f {
+                free_dof[*j] = d;
+            }
+        }
+        // rep[j]: the first column with the same group and element list as column j.
+        let mut first_of_group = vec![usize::MAX; nn + ne];
+        let mut rep = vec![0usize; nf];
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        let mut row_idx: Vec<usize> = Vec::new();
+        let mut mark = vec![usize::MAX; nf];
         col_ptr.push(0);
-        for c in &mut cols {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
+        for j in 0..nf {
+            let g = group(free_dof[j]);
+            let r = first_of_group[g];
+            if r != usize::MAX && el[ep[r]..ep[r + 1]] == el[ep[j]..ep[j + 1]] {
+                rep[j] = r;
+                let (a, b) = (col_ptr[r], col_ptr[r + 1]);
+                row_idx.extend_from_within(a..b);
+            } else {
+                if r == usize::MAX {
+                    first_of_group[g] = j;
+                }
+                rep[j] = j;
+                let first = row_idx.len();
+                for &k in &el[ep[j]..ep[j + 1]] {
+                    for &di in &self.elements[k].dofs {
+                        if let Some(i) = self.free[di]
+                            && mark[i] != j
+                        {
+                            mark[i] = j;
+                            row_idx.push(i);
+                        }
+                    }
+                }
+                row_idx[first..].sort_unstable();
+            }
             col_ptr.push(row_idx.len());
         }
-        let mut map = vec![u32::MAX; self.elements.len() * nd * nd];
+        let mut map = vec![u32::MAX; ne * nd * nd];
+        let mut offsets = vec![0usize; nd * nd];
+        let mut seen: Vec<(usize, usize)> = Vec::with_capacity(nd);
         for (k, e) in self.elements.iter().enumerate() {
+            seen.clear();
+            let m = &mut map[k * nd * nd..(k + 1) * nd * nd];
             for (jl, &dj) in e.dofs.iter().enumerate() {
                 let Some(j) = self.free[dj] else { continue };
-                let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+                let r = rep[j];
+                // Offsets of the element's rows in the (shared) row list of column r.
+                let slot = match seen.iter().find(|s| s.0 == r) {
+                    Some(s) => s.1,
+                    None => {
+                        let slot = seen.len();
+                        let col = &row_idx[col_ptr[r]..col_ptr[r + 1]];
+                        for (il, &di) in e.dofs.iter().enumerate() {
+                            if let Some(i) = self.free[di] {
+                                offsets[slot * nd + il] =
+                                    col.binary_search(&i).expect("in pattern");
+                            }
+                        }
+                        seen.push((r, slot));
+                        slot
+                    }
+                };
                 for (il, &di) in e.dofs.iter().enumerate() {
-                    if let Some(i) = self.free[di] {
-                        let pos = col_ptr[j] + col.binary_search(&i).expect("in pattern");
-                        map[k * nd * nd + il * nd + jl] = pos as u32;
+                    if self.free[di].is_some() {
+                        m[il * nd + jl] = (col_ptr[j] + offsets[slot * nd + il]) as u32;
                     }
                 }
             }
@@ -1533,18 +1605,18 @@ fn element_gram(e: &Element, ke: &[f64], modes: &[Vec<f64>], gram: &mut [f64]) {
     for (a, m) in modes.iter().enumerate() {
         gather(e, m, &mut me[a][..nd]);
     }
+    // K_e m_b once per mode, then the dot products.
+    let mut km = [[0.0; MAX_DOFS]; MAX_MODES];
+    for i in 0..nd {
+        let row = &ke[i * nd..(i + 1) * nd];
+        for b in 0..k {
+            km[b][i] = row.iter().zip(&me[b][..nd]).map(|(x, y)| x * y).sum();
+        }
+    }
     let mut c = 0;
     for a in 0..k {
         for bb in a..k {
-            let mut s = 0.0;
-            for i in 0..nd {
-                let mut r = 0.0;
-                for j in 0..nd {
-                    r += ke[i * nd + j] * me[bb][j];
-                }
-                s += me[a][i] * r;
-            }
-            gram[c] = s;
+            gram[c] = (0..nd).map(|i| me[a][i] * km[bb][i]).sum();
             c += 1;
         }
     }
@@ -1696,7 +1768,7 @@ pub fn assemble<M: Material>(
 /// [`assemble`] that also returns the energy Gram matrix G_ab = m_aᵀ K m_b of the full
 /// (unconstrained) tangent for the full DOF vectors `modes` (at most [`MAX_MODES`]; the
 /// tangent is then always assembled), from the same element tangents in the same pass. The
-/// element shares are summed in element order, so G is bitwise what [`mode_gram`] gives.
+/// element shares are summed in element order (independent of the thread count).
 #[allow(clippy::too_many_arguments)]
 pub fn assemble_with_modes<M: Material>(
     model: &Model,

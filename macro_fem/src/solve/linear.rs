@@ -48,13 +48,39 @@ impl LinearSolver {
         row_idx: &[usize],
         symmetric: bool,
     ) -> Result<Self, FactorError> {
+        Self::with_blocks(n, col_ptr, row_idx, symmetric, None)
+    }
+
+    /// [`Self::new`] with the unknowns grouped into blocks (`block[i]` in 0..n_blocks, e.g.
+    /// the node of a nodal DOF): the Cholesky fill-reducing ordering is then the approximate
+    /// minimum degree ordering of the block graph (the quotient graph whose vertices are the
+    /// blocks), each block's unknowns kept together in their order. The DOFs of one node share
+    /// their sparsity, so this is the ordering AMD finds on the DOF graph up to ties, computed
+    /// on a graph with (DOFs per node)² fewer edges.
+    pub fn with_blocks(
+        n: usize,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        symmetric: bool,
+        block: Option<&[usize]>,
+    ) -> Result<Self, FactorError> {
         let sym = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
         let fail = |e: faer::sparse::FaerError| FactorError(format!("symbolic analysis: {e:?}"));
         let (kind, req) = if symmetric {
+            let perm = match block {
+                Some(b) => Some(block_amd(n, col_ptr, row_idx, b).map_err(fail)?),
+                None => None,
+            };
+            let ordering = match &perm {
+                Some((fwd, inv)) => cholesky::SymmetricOrdering::Custom(
+                    faer::perm::PermRef::new_checked(fwd, inv, n),
+                ),
+                None => cholesky::SymmetricOrdering::Amd,
+            };
             let s = cholesky::factorize_symbolic_cholesky(
                 sym,
                 Side::Lower,
-                Default::default(),
+                ordering,
                 Default::default(),
             )
             .map_err(fail)?;
@@ -159,6 +185,74 @@ impl LinearSolver {
     }
 }
 
+/// The permutation (forward: new position → unknown, and its inverse) that orders the
+/// blocks of a symmetric CSC pattern by AMD on the block graph and keeps each block's
+/// unknowns contiguous in increasing order.
+fn block_amd(
+    n: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    block: &[usize],
+) -> Result<(Vec<usize>, Vec<usize>), faer::sparse::FaerError> {
+    assert_eq!(block.len(), n, "one block per unknown");
+    let nb = block.iter().map(|&b| b + 1).max().unwrap_or(0);
+    // Unknowns of each block (counting sort keeps them in increasing order).
+    let mut start = vec![0usize; nb + 1];
+    for &b in block {
+        start[b + 1] += 1;
+    }
+    for b in 0..nb {
+        start[b + 1] += start[b];
+    }
+    let mut members = vec![0usize; n];
+    let mut next = start.clone();
+    for (i, &b) in block.iter().enumerate() {
+        members[next[b]] = i;
+        next[b] += 1;
+    }
+    // Block pattern: the union of the patterns of a block's columns, mapped to blocks.
+    let mut mark = vec![usize::MAX; nb];
+    let mut bptr = Vec::with_capacity(nb + 1);
+    let mut bidx = Vec::with_capacity(row_idx.len() / 4 + nb);
+    bptr.push(0);
+    for b in 0..nb {
+        let first = bidx.len();
+        for &j in &members[start[b]..start[b + 1]] {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                let bi = block[i];
+                if mark[bi] != b {
+                    mark[bi] = b;
+                    bidx.push(bi);
+                }
+            }
+        }
+        bidx[first..].sort_unstable();
+        bptr.push(bidx.len());
+    }
+    let bsym = SymbolicSparseColMatRef::new_checked(nb, nb, &bptr, None, &bidx);
+    let (mut bperm, mut binv) = (vec![0usize; nb], vec![0usize; nb]);
+    let mut mem = MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<usize>(
+        nb,
+        bidx.len(),
+    ));
+    faer::sparse::linalg::amd::order(
+        &mut bperm,
+        &mut binv,
+        bsym,
+        Default::default(),
+        MemStack::new(&mut mem),
+    )?;
+    let mut fwd = Vec::with_capacity(n);
+    for &b in &bperm {
+        fwd.extend_from_slice(&members[start[b]..start[b + 1]]);
+    }
+    let mut inv = vec![0usize; n];
+    for (k, &i) in fwd.iter().enumerate() {
+        inv[i] = k;
+    }
+    Ok((fwd, inv))
+}
+
 /// y = A x for a CSC matrix (pattern + values).
 pub fn csc_matvec(col_ptr: &[usize], row_idx: &[usize], values: &[f64], x: &[f64], y: &mut [f64]) {
     y.iter_mut().for_each(|v| *v = 0.0);
@@ -203,6 +297,17 @@ mod tests {
                 }
             }
             assert_eq!(s.factorizations, 2);
+        }
+        // Blocks of two unknowns: the block ordering solves the same system.
+        let block: Vec<usize> = (0..n).map(|i| i / 2).collect();
+        let mut s = LinearSolver::with_blocks(n, &col_ptr, &row_idx, true, Some(&block)).unwrap();
+        s.factorize(&vals).unwrap();
+        let mut x = b.clone();
+        s.solve_in_place(&mut x);
+        let mut r = vec![0.0; n];
+        csc_matvec(&col_ptr, &row_idx, &vals, &x, &mut r);
+        for i in 0..n {
+            assert!((r[i] - b[i]).abs() < 1e-12);
         }
         // Indefinite → Cholesky refuses.
         let mut s = LinearSolver::new(n, &col_ptr, &row_idx, true).unwrap();

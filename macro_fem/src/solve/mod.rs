@@ -173,12 +173,35 @@ impl<'a, M: Material> Solver<'a, M> {
             }
         }
         let trial = committed.clone();
-        let lin = LinearSolver::new(
+        // The fill-reducing ordering works on nodes (the DOFs of a node share their sparsity);
+        // element DOFs form one block per element.
+        let nn = model.nodes.len();
+        let mut block = vec![0usize; model.n_free];
+        for (d, f) in model.free.iter().enumerate() {
+            if let Some(i) = f {
+                block[*i] = match model.dofs.owner[d] {
+                    assembly::DofOwner::Node { node, .. } => node,
+                    assembly::DofOwner::Element { element, .. } => nn + element,
+                };
+            }
+        }
+        // Compact the block ids to 0..n_blocks (nodes without free DOFs leave gaps).
+        let mut id = vec![usize::MAX; nn + model.elements.len()];
+        let mut nb = 0;
+        for b in block.iter_mut() {
+            if id[*b] == usize::MAX {
+                id[*b] = nb;
+                nb += 1;
+            }
+            *b = id[*b];
+        }
+        let lin = LinearSolver::with_blocks(
             model.n_free,
             &model.pattern.col_ptr,
             &model.pattern.row_idx,
             // A multiplier field makes the system indefinite: LU with pivoting.
             material.symmetric_tangent() && !model.is_saddle_point(),
+            Some(&block),
         )
         .map_err(|e| FemError::Input(e.0))?;
         let mut s = Solver {
