@@ -5,15 +5,23 @@
 //! cargo run --release --example bench_hole -- --element T6/T3 --loading exact --repeat 5 m1.msh m2.msh
 //! ```
 //!
-//! Timed: the solver's assembly + factorization + solve including its setup (DOF numbering,
-//! sparsity pattern, symbolic factorization, rigid-mode check) — `Solution::solve_s` of
-//! `macro_fem::problems`; mesh reading and post-processing are not. The median of `--repeat`
-//! runs is reported (plus min and max). Material: E = 2600, ν = 0.3, N = 0.5, l_b = a/1.063,
+//! Timed (`median_s`, `min_s`, `max_s` over `--repeat` runs): `Solution::solve_s` of
+//! `macro_fem::problems::solve_linear`, i.e. everything from the read mesh to the solution
+//! vector — the model build (`Model::new`: cell Jacobian checks, DOF numbering, evaluation of
+//! the Dirichlet data, sparsity pattern and scatter maps), the solver set-up (node-graph AMD
+//! ordering and symbolic Cholesky, the one assembly at the unloaded state with the rigid-mode
+//! and stiffness checks), numeric factorization, solve and the residual assembly; not the mesh
+//! reading and not the post-processing (SCF, reactions). `model_s` is the median time of
+//! `Model::new` alone (measured in separate runs): the part dolfinx's timed region has no
+//! counterpart for except the sparsity pattern (its DOF map and boundary-condition set-up are
+//! outside its timers). Material: E = 2600, ν = 0.3, N = 0.5, l_b = a/1.063,
 //! T = 1, a = 0.216 (the committed references' set). `--loading exact` (default) prescribes
 //! the exact Cosserat far field on "right"/"top" (no finite-width error, so the SCF error
 //! against the closed form is the discretization error); `traction` is the uniform traction.
 
 use macro_fem::element::ElementType;
+use macro_fem::Model;
+use macro_fem::material::Formulation;
 use macro_fem::problems::{Engineering, HoleLoading, HoleProblem};
 use std::path::PathBuf;
 
@@ -78,8 +86,28 @@ fn main() {
         }
         let sol = last.expect("at least one run");
         times.sort_by(f64::total_cmp);
+        let formulation = if etype.phi.is_some() {
+            Formulation::Micropolar
+        } else {
+            Formulation::Classical
+        };
+        let bc = problem.bc(formulation);
+        let mut model_times: Vec<f64> = (0..repeat.max(1))
+            .map(|_| {
+                let m = mesh.clone();
+                let t0 = std::time::Instant::now();
+                let model = Model::new(m, etype, formulation, &bc).unwrap_or_else(|e| {
+                    eprintln!("{}: {e}", path.display());
+                    std::process::exit(3)
+                });
+                let dt = t0.elapsed().as_secs_f64();
+                drop(model);
+                dt
+            })
+            .collect();
+        model_times.sort_by(f64::total_cmp);
         println!(
-            "{{\"mesh\":\"{}\",\"element\":\"{}\",\"dofs\":{},\"elements\":{},\"median_s\":{},\"min_s\":{},\"max_s\":{},\"scf\":{},\"threads\":\"{}\"}}",
+            "{{\"mesh\":\"{}\",\"element\":\"{}\",\"dofs\":{},\"elements\":{},\"median_s\":{},\"min_s\":{},\"max_s\":{},\"model_s\":{},\"scf\":{},\"threads\":\"{}\"}}",
             path.display(),
             element,
             sol.dofs,
@@ -87,6 +115,7 @@ fn main() {
             times[times.len() / 2],
             times[0],
             times[times.len() - 1],
+            model_times[model_times.len() / 2],
             sol.scalar("scf").unwrap_or(f64::NAN),
             std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into())
         );

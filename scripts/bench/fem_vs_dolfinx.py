@@ -5,9 +5,15 @@
     fem_vs_dolfinx.py report FEDEM.jsonl DOLFINX.jsonl OUT_PREFIX
 
 dolfinx timing: for each mesh the problem is solved once untimed (JIT compilation of the
-forms, FFCx cache warm-up), then REPEAT times timed; each timed run builds the function space
-and boundary conditions untimed and times assembly (matrix, vector, lifting, BCs) + MUMPS LU
-factorization and solve. The median is reported. Same problem as the references
+forms, FFCx cache warm-up), then REPEAT times timed; each timed run reads the mesh, builds the
+function space (DOF map) and the boundary conditions (dof location, interpolation of the exact
+far field) and creates the forms untimed, and times assembly (sparsity pattern and matrix,
+vector, lifting, BCs) + MUMPS LU (analysis/ordering, factorization) and solve. The median is
+reported.
+
+fedem timing (examples/bench_hole.rs): everything from the read mesh to the solution vector,
+i.e. the same stages plus its model build (cell checks, DOF numbering, evaluation of the
+Dirichlet data), which dolfinx does outside its timers; `model_s` gives that build alone. Same problem as the references
 (scripts/reference/plate_hole.py): E = 2600, nu = 0.3, N = 0.5, l_b = a/1.063, T = 1;
 VARIANT "exact" (exact Cosserat far field on right/top) or "traction".
 """
@@ -81,8 +87,8 @@ def report(fedem_path, dolfinx_path, prefix):
         r = json.loads(line)
         rows.setdefault((r["element"], r["mesh"]), {})["dolfinx"] = r
     lines = ["Wall times: median (min) of the repeats, seconds; ratio = fedem / dolfinx.", "",
-             "| element | mesh | DOFs | SCF | SCF error | dolfinx | fedem 1 thread | ratio | fedem 2 threads | ratio |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| element | mesh | DOFs | SCF | SCF error | dolfinx | fedem 1 thread | ratio | fedem 2 threads | ratio | of which model build (1 thread) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     series = {}
     for (element, mesh), r in sorted(rows.items(), key=lambda kv: (kv[0][0], kv[1]["dolfinx"]["dofs"])):
         d, f1, f2 = r["dolfinx"], r.get("fedem_1"), r.get("fedem_2")
@@ -91,8 +97,9 @@ def report(fedem_path, dolfinx_path, prefix):
         err = abs(d["scf"] / scf_exact(element) - 1)
         t = lambda x: f"{x['median_s']:.4f} ({x['min_s']:.4f})"
         q = lambda x: f"{x['median_s'] / d['median_s']:.2f} ({x['min_s'] / d['min_s']:.2f})"
+        model = f"{f1['model_s']:.4f}" if "model_s" in f1 else "–"
         lines.append(f"| {element} | {os.path.basename(mesh)} | {d['dofs']} | {d['scf']:.6f} | {err:.2e} | "
-                     f"{t(d)} | {t(f1)} | {q(f1)} | {t(f2)} | {q(f2)} |")
+                     f"{t(d)} | {t(f1)} | {q(f1)} | {t(f2)} | {q(f2)} | {model} |")
         s = series.setdefault(element, {"dofs": [], "err": [], "dolfinx": [], "fedem_1": [], "fedem_2": []})
         s["dofs"].append(d["dofs"])
         s["err"].append(err)
