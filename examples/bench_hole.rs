@@ -19,8 +19,8 @@
 //! the exact Cosserat far field on "right"/"top" (no finite-width error, so the SCF error
 //! against the closed form is the discretization error); `traction` is the uniform traction.
 
-use macro_fem::element::ElementType;
 use macro_fem::Model;
+use macro_fem::element::ElementType;
 use macro_fem::material::Formulation;
 use macro_fem::problems::{Engineering, HoleLoading, HoleProblem};
 use std::path::PathBuf;
