@@ -743,37 +743,109 @@ impl Model {
         self.dofs.fields.iter().map(FieldDef::local_dofs).sum()
     }
 
+    /// The CSC pattern of K_ff (rows sorted) and the element scatter maps. Column j holds
+    /// the free DOFs of the elements that contain DOF j; DOFs of one node (or one element)
+    /// contained in the same elements share that row list, so it is merged and sorted once per
+    /// such group and copied, and each element locates its rows once per group.
     fn build_pattern(&self) -> Pattern {
         let nd = self.nd();
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); self.n_free];
+        let nf = self.n_free;
+        let ne = self.elements.len();
+        let nn = self.nodes.len();
+        // Elements of each free DOF (CSR, in element order).
+        let mut ep = vec![0usize; nf + 1];
         for e in &self.elements {
-            for &dj in &e.dofs {
-                let Some(j) = self.free[dj] else { continue };
-                for &di in &e.dofs {
-                    if let Some(i) = self.free[di] {
-                        cols[j].push(i);
-                    }
+            for &d in &e.dofs {
+                if let Some(j) = self.free[d] {
+                    ep[j + 1] += 1;
                 }
             }
         }
-        let mut col_ptr = Vec::with_capacity(self.n_free + 1);
-        let mut row_idx = Vec::new();
+        for j in 0..nf {
+            ep[j + 1] += ep[j];
+        }
+        let mut el = vec![0usize; ep[nf]];
+        let mut fill = ep.clone();
+        for (k, e) in self.elements.iter().enumerate() {
+            for &d in &e.dofs {
+                if let Some(j) = self.free[d] {
+                    el[fill[j]] = k;
+                    fill[j] += 1;
+                }
+            }
+        }
+        let group = |d: usize| match self.dofs.owner[d] {
+            DofOwner::Node { node, .. } => node,
+            DofOwner::Element { element, .. } => nn + element,
+        };
+        let mut free_dof = vec![0usize; nf];
+        for (d, f) in self.free.iter().enumerate() {
+            if let Some(j) = f {
+                free_dof[*j] = d;
+            }
+        }
+        // rep[j]: the first column with the same group and element list as column j.
+        let mut first_of_group = vec![usize::MAX; nn + ne];
+        let mut rep = vec![0usize; nf];
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        let mut row_idx: Vec<usize> = Vec::new();
+        let mut mark = vec![usize::MAX; nf];
         col_ptr.push(0);
-        for c in &mut cols {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
+        for j in 0..nf {
+            let g = group(free_dof[j]);
+            let r = first_of_group[g];
+            if r != usize::MAX && el[ep[r]..ep[r + 1]] == el[ep[j]..ep[j + 1]] {
+                rep[j] = r;
+                let (a, b) = (col_ptr[r], col_ptr[r + 1]);
+                row_idx.extend_from_within(a..b);
+            } else {
+                if r == usize::MAX {
+                    first_of_group[g] = j;
+                }
+                rep[j] = j;
+                let first = row_idx.len();
+                for &k in &el[ep[j]..ep[j + 1]] {
+                    for &di in &self.elements[k].dofs {
+                        if let Some(i) = self.free[di]
+                            && mark[i] != j
+                        {
+                            mark[i] = j;
+                            row_idx.push(i);
+                        }
+                    }
+                }
+                row_idx[first..].sort_unstable();
+            }
             col_ptr.push(row_idx.len());
         }
-        let mut map = vec![u32::MAX; self.elements.len() * nd * nd];
+        let mut map = vec![u32::MAX; ne * nd * nd];
+        let mut offsets = vec![0usize; nd * nd];
+        let mut seen: Vec<(usize, usize)> = Vec::with_capacity(nd);
         for (k, e) in self.elements.iter().enumerate() {
+            seen.clear();
+            let m = &mut map[k * nd * nd..(k + 1) * nd * nd];
             for (jl, &dj) in e.dofs.iter().enumerate() {
                 let Some(j) = self.free[dj] else { continue };
-                let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+                let r = rep[j];
+                // Offsets of the element's rows in the (shared) row list of column r.
+                let slot = match seen.iter().find(|s| s.0 == r) {
+                    Some(s) => s.1,
+                    None => {
+                        let slot = seen.len();
+                        let col = &row_idx[col_ptr[r]..col_ptr[r + 1]];
+                        for (il, &di) in e.dofs.iter().enumerate() {
+                            if let Some(i) = self.free[di] {
+                                offsets[slot * nd + il] =
+                                    col.binary_search(&i).expect("in pattern");
+                            }
+                        }
+                        seen.push((r, slot));
+                        slot
+                    }
+                };
                 for (il, &di) in e.dofs.iter().enumerate() {
-                    if let Some(i) = self.free[di] {
-                        let pos = col_ptr[j] + col.binary_search(&i).expect("in pattern");
-                        map[k * nd * nd + il * nd + jl] = pos as u32;
+                    if self.free[di].is_some() {
+                        m[il * nd + jl] = (col_ptr[j] + offsets[slot * nd + il]) as u32;
                     }
                 }
             }
@@ -1520,7 +1592,38 @@ struct ElementOut {
     fe: Vec<f64>,
     energy: f64,
     error: Option<GaussFailure>,
+    /// The element's share m_aᵀ K_e m_b (a ≤ b, row-major upper triangle) of the mode Gram
+    /// matrix (empty unless modes are requested).
+    gram: Vec<f64>,
 }
+
+/// m_aᵀ K_e m_b for a ≤ b of element `e` into `gram` (upper triangle, row by row).
+fn element_gram(e: &Element, ke: &[f64], modes: &[Vec<f64>], gram: &mut [f64]) {
+    let nd = e.dofs.len();
+    let k = modes.len();
+    let mut me = [[0.0; MAX_DOFS]; MAX_MODES];
+    for (a, m) in modes.iter().enumerate() {
+        gather(e, m, &mut me[a][..nd]);
+    }
+    // K_e m_b once per mode, then the dot products.
+    let mut km = [[0.0; MAX_DOFS]; MAX_MODES];
+    for i in 0..nd {
+        let row = &ke[i * nd..(i + 1) * nd];
+        for b in 0..k {
+            km[b][i] = row.iter().zip(&me[b][..nd]).map(|(x, y)| x * y).sum();
+        }
+    }
+    let mut c = 0;
+    for a in 0..k {
+        for bb in a..k {
+            gram[c] = (0..nd).map(|i| me[a][i] * km[bb][i]).sum();
+            c += 1;
+        }
+    }
+}
+
+/// Most modes [`assemble_with_modes`] takes (the rigid candidates plus a scale mode).
+pub const MAX_MODES: usize = 6;
 
 /// Evaluates one element: internal force, tangent (if `with_k`), energy; trial states written.
 #[allow(clippy::too_many_arguments)]
@@ -1659,6 +1762,29 @@ pub fn assemble<M: Material>(
     with_k: bool,
     out: &mut Assembled,
 ) -> Result<(), GaussFailure> {
+    assemble_with_modes(model, material, u, committed, trial, with_k, &[], out).map(|_| ())
+}
+
+/// [`assemble`] that also returns the energy Gram matrix G_ab = m_aᵀ K m_b of the full
+/// (unconstrained) tangent for the full DOF vectors `modes` (at most [`MAX_MODES`]; the
+/// tangent is then always assembled), from the same element tangents in the same pass. The
+/// element shares are summed in element order (independent of the thread count).
+#[allow(clippy::too_many_arguments)]
+pub fn assemble_with_modes<M: Material>(
+    model: &Model,
+    material: &M,
+    u: &[f64],
+    committed: &[M::State],
+    trial: &mut [M::State],
+    with_k: bool,
+    modes: &[Vec<f64>],
+    out: &mut Assembled,
+) -> Result<Vec<Vec<f64>>, GaussFailure> {
+    assert!(modes.len() <= MAX_MODES, "at most {MAX_MODES} modes");
+    let nmodes = modes.len();
+    let with_k = with_k || nmodes > 0;
+    let ngram = nmodes * (nmodes + 1) / 2;
+    let mut g = vec![vec![0.0; nmodes]; nmodes];
     let nd = model.nd();
     let ngp = model.rule.len();
     out.f_int.iter_mut().for_each(|x| *x = 0.0);
@@ -1684,6 +1810,7 @@ pub fn assemble<M: Material>(
             fe: vec![0.0; nd],
             energy: 0.0,
             error: None,
+            gram: vec![0.0; ngram],
         })
         .collect();
     let mut start = 0;
@@ -1707,6 +1834,9 @@ pub fn assemble<M: Material>(
                     with_k,
                     buf,
                 );
+                if nmodes > 0 && buf.error.is_none() {
+                    element_gram(&model.elements[k], &buf.ke, modes, &mut buf.gram);
+                }
             });
         for (i, buf) in bufs[..cnt].iter().enumerate() {
             if let Some(err) = &buf.error {
@@ -1714,6 +1844,13 @@ pub fn assemble<M: Material>(
             }
             let e = &model.elements[start + i];
             out.energy += buf.energy;
+            let mut c = 0;
+            for a in 0..nmodes {
+                for bb in a..nmodes {
+                    g[a][bb] += buf.gram[c];
+                    c += 1;
+                }
+            }
             for (l, &d) in e.dofs.iter().enumerate() {
                 out.f_int[d] += buf.fe[l];
             }
@@ -1744,7 +1881,12 @@ pub fn assemble<M: Material>(
         }
         start = end;
     }
-    Ok(())
+    for a in 0..nmodes {
+        for bb in 0..a {
+            g[a][bb] = g[bb][a];
+        }
+    }
+    Ok(g)
 }
 
 /// `vᵀ K_e w` summed over elements for the rigid-mode candidates: the energy Gram matrix
@@ -1766,6 +1908,7 @@ pub fn mode_gram<M: Material>(
         fe: vec![0.0; nd],
         energy: 0.0,
         error: None,
+        gram: Vec::new(),
     };
     let mut me = vec![vec![0.0; nd]; k];
     for (ei, e) in model.elements.iter().enumerate() {
