@@ -138,24 +138,14 @@ pub fn check_time_step(file: &str, s: &DemScene, masses: &[f64]) -> Result<f64> 
     Ok(c.dt_crit)
 }
 
-/// The dense sample of `[specimen]` (or, for porous samples, the tessellation of height
-/// `fill_height` that is scaled and dropped).
-fn dense(file: &str, s: &DemScene, rng: &mut ChaCha8Rng) -> Result<Vec<Polygon>> {
+/// The region of `[specimen]` (a disc is centred at (r, r)).
+pub fn region(s: &DemScene) -> Region {
     let sp = &s.specimen;
-    let region = match sp.shape {
-        Shape::Rectangle => {
-            let w = sp.width.expect("validated");
-            let h = match &sp.porous {
-                Some(p) if s.test != TestKind::BoxFilling => {
-                    p.fill_height.unwrap_or_else(|| default_fill_height(s))
-                }
-                _ => sp.height.expect("validated"),
-            };
-            Region::Rectangle {
-                min: Vec2::zeros(),
-                max: Vec2::new(w, h),
-            }
-        }
+    match sp.shape {
+        Shape::Rectangle => Region::Rectangle {
+            min: Vec2::zeros(),
+            max: Vec2::new(sp.width.expect("validated"), sp.height.expect("validated")),
+        },
         Shape::Disc => {
             let r = sp.radius.expect("validated");
             let segments = sp.segments.unwrap_or_else(|| {
@@ -175,6 +165,22 @@ fn dense(file: &str, s: &DemScene, rng: &mut ChaCha8Rng) -> Result<Vec<Polygon>>
                 .map(|p| Vec2::new(p[0], p[1]))
                 .collect(),
         ),
+    }
+}
+
+/// The dense sample of `[specimen]` (or, for porous samples, the tessellation of height
+/// `fill_height` that is scaled and dropped).
+fn dense(file: &str, s: &DemScene, rng: &mut ChaCha8Rng) -> Result<Vec<Polygon>> {
+    let sp = &s.specimen;
+    let region = match (&sp.shape, &sp.porous) {
+        (Shape::Rectangle, Some(p)) if s.test != TestKind::BoxFilling => Region::Rectangle {
+            min: Vec2::zeros(),
+            max: Vec2::new(
+                sp.width.expect("validated"),
+                p.fill_height.unwrap_or_else(|| default_fill_height(s)),
+            ),
+        },
+        _ => region(s),
     };
     let t = dense_specimen(&region, sp.spacing, sp.lattice_a, rng)
         .map_err(|e| generate_error(file, e))?;

@@ -62,6 +62,39 @@ fn json_f(m: &mut Map<String, Value>, key: &str, x: f64) -> Result<()> {
     Ok(())
 }
 
+/// The stepping loop's per-stage timers and neighbour-list builds (into `extra`) and its
+/// particle-steps per second (into `throughput`) for `loop_steps` steps in `loop_s` seconds.
+fn stepping_stats(
+    sim: &Sim,
+    (loop_steps, loop_s): (u64, f64),
+    threads: usize,
+    extra: &mut Map<String, Value>,
+    throughput: &mut Map<String, Value>,
+) -> Result<()> {
+    let t = sim.timers();
+    let mut tm = Map::new();
+    json_f(&mut tm, "broad_phase", t.broad_phase)?;
+    json_f(&mut tm, "narrow_phase", t.narrow_phase)?;
+    json_f(&mut tm, "forces", t.forces)?;
+    json_f(&mut tm, "integration", t.integration)?;
+    json_f(&mut tm, "boundary", t.boundary)?;
+    for (name, v) in &t.interactions {
+        json_f(&mut tm, name, *v)?;
+    }
+    extra.insert("timers_s".into(), Value::Object(tm));
+    extra.insert("neighbour_list_builds".into(), json!(sim.list_builds()));
+    if loop_s > 0.0 && loop_steps > 0 {
+        let ps = sim.len() as f64 * loop_steps as f64 / loop_s;
+        json_f(throughput, "particle_steps_per_s", ps)?;
+        json_f(
+            throughput,
+            "particle_steps_per_s_per_thread",
+            ps / threads as f64,
+        )?;
+    }
+    Ok(())
+}
+
 fn failure_error(f: &Failure) -> FedemError {
     FedemError::numerical(
         f.what.clone(),
@@ -407,27 +440,13 @@ fn run(
         h.finish(out, &mut summary.results)?;
     }
     if !box_filling {
-        let t = sim.timers();
-        let mut tm = Map::new();
-        json_f(&mut tm, "broad_phase", t.broad_phase)?;
-        json_f(&mut tm, "narrow_phase", t.narrow_phase)?;
-        json_f(&mut tm, "forces", t.forces)?;
-        json_f(&mut tm, "integration", t.integration)?;
-        json_f(&mut tm, "boundary", t.boundary)?;
-        for (name, v) in &t.interactions {
-            json_f(&mut tm, name, *v)?;
-        }
-        extra.insert("timers_s".into(), Value::Object(tm));
-        extra.insert("neighbour_list_builds".into(), json!(sim.list_builds()));
-        if loop_s > 0.0 && loop_steps > 0 {
-            let ps = n as f64 * loop_steps as f64 / loop_s;
-            json_f(&mut summary.throughput, "particle_steps_per_s", ps)?;
-            json_f(
-                &mut summary.throughput,
-                "particle_steps_per_s_per_thread",
-                ps / threads as f64,
-            )?;
-        }
+        stepping_stats(
+            &sim,
+            (loop_steps, loop_s),
+            threads,
+            &mut extra,
+            &mut summary.throughput,
+        )?;
     } else if let Some(p) = &preparation
         && p.deposited.wall_s > 0.0
     {

@@ -31,15 +31,15 @@ mod setup;
 
 use super::output::{Frames, curve_png, particles_csv, rotation_png, write_csv};
 use crate::commands::SceneArgs;
-use crate::error::{FedemError, Result};
-use crate::output::{Curve, OutDir, StoppedBy, Summary, finite_json, progress};
+use crate::error::Result;
+use crate::output::{Curve, OutDir, StoppedBy, Summary, progress};
 use crate::scene::Loaded;
 use crate::scene::dem::{DemScene, G_PER_CM3, TestKind};
 use crate::scene::dem_cohesion::{StrainGauge, TensionCurve};
 use micro_dem::bond::beam_interaction::BeamBonds;
 use micro_dem::bond::interface::interaction::InterfaceBonds;
 use micro_dem::generate::microstructure::BondClass;
-use micro_dem::sim::{Failure, Sim};
+use micro_dem::sim::Sim;
 use outputs::{BondFrames, Event};
 use serde_json::{Map, Value, json};
 use setup::{BondKind, Built, Loading, build};
@@ -48,18 +48,7 @@ use std::time::Instant;
 /// Steps the stress must stay below `stop_below` × peak before a run ends.
 const STOP_STEPS: u64 = 200;
 
-fn put(m: &mut Map<String, Value>, key: &str, x: f64) -> Result<()> {
-    m.insert(key.to_string(), finite_json(x, key)?);
-    Ok(())
-}
-
-fn failure_error(f: &Failure) -> FedemError {
-    FedemError::numerical(
-        f.what.clone(),
-        f.location.clone(),
-        format!("step {}, t = {:.6e} s", f.step, f.time),
-    )
-}
+use super::{failure_error, json_f as put, stepping_stats};
 
 /// The columns a test measures: the main abscissa and stress first.
 fn columns(l: &Loading) -> (&'static str, &'static str, Vec<&'static str>) {
@@ -807,27 +796,13 @@ pub fn run(
     if let Some(h) = &hz {
         h.finish(out, &mut summary.results)?;
     }
-    let t = sim.timers();
-    let mut tm = Map::new();
-    put(&mut tm, "broad_phase", t.broad_phase)?;
-    put(&mut tm, "narrow_phase", t.narrow_phase)?;
-    put(&mut tm, "forces", t.forces)?;
-    put(&mut tm, "integration", t.integration)?;
-    put(&mut tm, "boundary", t.boundary)?;
-    for (name, v) in &t.interactions {
-        put(&mut tm, name, *v)?;
-    }
-    extra.insert("timers_s".into(), Value::Object(tm));
-    extra.insert("neighbour_list_builds".into(), json!(sim.list_builds()));
-    if loop_s > 0.0 && loop_steps > 0 {
-        let ps = n as f64 * loop_steps as f64 / loop_s;
-        put(&mut summary.throughput, "particle_steps_per_s", ps)?;
-        put(
-            &mut summary.throughput,
-            "particle_steps_per_s_per_thread",
-            ps / threads as f64,
-        )?;
-    }
+    stepping_stats(
+        &sim,
+        (loop_steps, loop_s),
+        threads,
+        &mut extra,
+        &mut summary.throughput,
+    )?;
     summary.extra = extra;
 
     // --- data and plots ---------------------------------------------------------------

@@ -22,10 +22,7 @@ fn io(path: &std::path::Path, e: impl std::fmt::Display) -> FedemError {
     FedemError::io(path, std::io::Error::other(e.to_string()))
 }
 
-fn put(m: &mut Map<String, Value>, key: &str, x: f64) -> Result<()> {
-    m.insert(key.to_string(), finite_json(x, key)?);
-    Ok(())
-}
+use super::super::json_f as put;
 
 /// A failed bond: which, when, and where it is drawn.
 #[derive(Debug, Clone, Copy)]

@@ -5,7 +5,7 @@
 
 use super::super::build::{GEAR_DAMPING_LIMIT, sim_config};
 use crate::error::{FedemError, Result, Violation};
-use crate::scene::dem::{DemScene, Shape, TestKind};
+use crate::scene::dem::{DemScene, TestKind};
 use crate::scene::dem_cohesion::{Axis, CompressionLoading, StrainGauge};
 use micro_dem::bond::beam_interaction::{BeamBonds, BeamParams};
 use micro_dem::bond::disorder::Disorder;
@@ -152,35 +152,7 @@ fn generate_error(file: &str, key: &str, e: GenerateError) -> FedemError {
     input(file, key, e.to_string())
 }
 
-/// The region of `[specimen]` (as `build::dense` makes it: a disc is centred at (r, r)).
-pub fn region(s: &DemScene) -> Region {
-    let sp = &s.specimen;
-    match sp.shape {
-        Shape::Rectangle => Region::Rectangle {
-            min: Vec2::zeros(),
-            max: Vec2::new(sp.width.expect("validated"), sp.height.expect("validated")),
-        },
-        Shape::Disc => {
-            let r = sp.radius.expect("validated");
-            let segments = sp.segments.unwrap_or_else(|| {
-                ((std::f64::consts::TAU * r / sp.spacing).ceil() as usize).clamp(16, 100_000)
-            });
-            Region::Disc {
-                center: Vec2::new(r, r),
-                radius: r,
-                segments,
-            }
-        }
-        Shape::Polygon => Region::Polygon(
-            sp.vertices
-                .as_ref()
-                .expect("validated")
-                .iter()
-                .map(|p| Vec2::new(p[0], p[1]))
-                .collect(),
-        ),
-    }
-}
+pub use super::super::build::region;
 
 /// A generator seed derived from the scene seed for an independent stream `stream`
 /// (SplitMix64 finalizer), so that e.g. the disorder does not change when the lattice does.
