@@ -447,6 +447,20 @@ pub(crate) fn residual_norms(r: &[f64], pres: &Prescribed, ls: f64) -> (f64, f64
     (mx, s2.sqrt())
 }
 
+/// The error for an internal force that is not finite, naming its first free DOF.
+pub(crate) fn non_finite_force(r: &[f64], pres: &Prescribed) -> StaticsError {
+    let dof = pres
+        .free()
+        .iter()
+        .copied()
+        .find(|&d| !r[d].is_finite())
+        .unwrap_or(0);
+    StaticsError::NonFinite {
+        what: "internal force",
+        dof,
+    }
+}
+
 /// `res / F̄` with the conventions of the module docs (0 when nothing is unbalanced beyond
 /// round-off, [`AssemblyStats::round_off`]).
 pub(crate) fn relative(res: f64, stats: &AssemblyStats) -> f64 {
@@ -527,16 +541,7 @@ pub fn equilibrate(
         gram.project(cons, pres, &mut ws.r, &mut ws.lambda);
         let (mx, n2) = residual_norms(&ws.r, pres, ls);
         if !mx.is_finite() {
-            let dof = pres
-                .free()
-                .iter()
-                .copied()
-                .find(|&d| !ws.r[d].is_finite())
-                .unwrap_or(0);
-            return Err(StaticsError::NonFinite {
-                what: "internal force",
-                dof,
-            });
+            return Err(non_finite_force(&ws.r, pres));
         }
         let rel = relative(mx, &stats);
         rep.residuals.push(rel);

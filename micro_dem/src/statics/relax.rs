@@ -166,16 +166,7 @@ pub fn relax(
         gram.project(cons, pres, &mut ws.r_old, &mut ws.lambda);
         let (mx, _) = residual_norms(&ws.r_old, pres, ls);
         if !mx.is_finite() {
-            let dof = pres
-                .free()
-                .iter()
-                .copied()
-                .find(|&d| !ws.r[d].is_finite())
-                .unwrap_or(0);
-            return Err(StaticsError::NonFinite {
-                what: "internal force",
-                dof,
-            });
+            return Err(super::newton::non_finite_force(&ws.r, pres));
         }
         let rel = relative(mx, &stats);
         if step % 64 == 0 || rel <= opts.tol {
