@@ -342,38 +342,20 @@ pub fn gauss_grid(model: &Model, states: &[RveState]) -> Grid {
     let local: Vec<usize> = (0..states.len()).map(|i| i % ngp).collect();
     let mut g = Grid::gauss_cloud(x, &ids, &local);
     let o = |f: &dyn Fn(&RveState) -> f64| states.iter().map(f).collect::<Vec<f64>>();
-    g.add_point_field(Field::tensor(
-        "T",
-        4,
-        states
+    // A 6-vector (11, 22, 12, 21, m1, m2) as the 2×2 tensor (row-major) and the vector.
+    let mut add_pair = |tensor: &str, vector: &str, v: &dyn Fn(&RveState) -> [f64; 6]| {
+        let (t, m): (Vec<[f64; 4]>, Vec<[f64; 2]>) = states
             .iter()
-            .flat_map(|s| {
-                let t = s.out.stress;
-                [t[0], t[2], t[3], t[1]]
+            .map(|s| {
+                let a = v(s);
+                ([a[0], a[2], a[3], a[1]], [a[4], a[5]])
             })
-            .collect(),
-    ));
-    let m: Vec<[f64; 2]> = states
-        .iter()
-        .map(|s| [s.out.stress[4], s.out.stress[5]])
-        .collect();
-    g.add_point_field(Field::vector2("M", &m));
-    g.add_point_field(Field::tensor(
-        "eps",
-        4,
-        states
-            .iter()
-            .flat_map(|s| {
-                let e = s.out.strain;
-                [e[0], e[2], e[3], e[1]]
-            })
-            .collect(),
-    ));
-    let k: Vec<[f64; 2]> = states
-        .iter()
-        .map(|s| [s.out.strain[4], s.out.strain[5]])
-        .collect();
-    g.add_point_field(Field::vector2("kappa", &k));
+            .unzip();
+        g.add_point_field(Field::tensor(tensor, 4, t.concat()));
+        g.add_point_field(Field::vector2(vector, &m));
+    };
+    add_pair("T", "M", &|s| s.out.stress);
+    add_pair("eps", "kappa", &|s| s.out.strain);
     g.add_point_field(Field::scalar("damage", o(&|s| s.out.damage)));
     g.add_point_field(Field::scalar("broken_bonds", o(&|s| s.out.broken as f64)));
     g.add_point_field(Field::scalar(
