@@ -2,6 +2,9 @@
 //! allocator sees no allocation over 300 steps of a confined dense sample (contacts between
 //! all Voronoi neighbours, pressure-controlled walls), run on a 2-thread rayon pool. Rebuilds
 //! of the lists do allocate; the window is chosen without one (asserted).
+//!
+//! Only allocations made on the stepping threads (the test's own and the pool's workers) are
+//! counted: the test harness's threads may allocate at any moment and are not the kernel.
 
 use micro_dem::boundary::setup::{Biaxial, BiaxialParams};
 use micro_dem::contact::ContactLaw;
@@ -11,15 +14,31 @@ use micro_dem::integrate::Scheme;
 use micro_dem::sim::{G_PER_CM3, ParticleSet, Sim, SimConfig};
 use rand::SeedableRng;
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // const-initialized, so reading it never allocates (and never re-enters the allocator)
+    static TRACKED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count_if_tracked() {
+    if TRACKED.try_with(|t| t.get()).unwrap_or(false) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_if_tracked();
         unsafe { System.alloc(l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, new_size: usize) -> *mut u8 {
+        count_if_tracked();
+        unsafe { System.realloc(p, l, new_size) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
@@ -75,8 +94,10 @@ fn steps_without_rebuild_do_not_allocate() {
         );
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(2)
+            .start_handler(|_| TRACKED.with(|t| t.set(true)))
             .build()
             .unwrap();
+        TRACKED.with(|t| t.set(true));
         pool.install(|| {
             for _ in 0..100 {
                 sim.step().unwrap();
@@ -87,6 +108,10 @@ fn steps_without_rebuild_do_not_allocate() {
                 sim.step().unwrap();
             }
             let after = ALLOCS.load(Ordering::SeqCst);
+            // the counter itself must see a tracked allocation, or the zero proves nothing
+            let probe = std::hint::black_box(vec![0u8; 16]);
+            assert_eq!(ALLOCS.load(Ordering::SeqCst), after + 1, "counter saw nothing");
+            drop(probe);
             assert_eq!(sim.list_builds(), builds, "no rebuild in the window");
             assert!(sim.contacts().count() > 500);
             assert_eq!(

@@ -1,19 +1,35 @@
 //! The narrow phase and the contact law never touch the heap: a counting global allocator
 //! sees no allocation while thousands of overlaps (all branches: two and four crossings, shared
 //! edges, containment, disjoint) and force evaluations run.
+//!
+//! The count is per thread: the test harness's own threads (its reporter and timers) may
+//! allocate at any moment, and a global counter would charge those to the kernel.
 
 use micro_dem::contact::{Body, ContactLaw};
 use micro_dem::geometry::{Polygon, Vec2, overlap, overlap_detailed};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // const-initialized, so reading it never allocates (and never re-enters the allocator)
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs_on_this_thread() -> usize {
+    ALLOCS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // try_with: during thread teardown the slot may be gone; those allocations are not ours
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(p, l, new_size) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
@@ -53,7 +69,7 @@ fn overlap_and_law_do_not_allocate() {
         d: p.equivalent_diameter(),
     };
     let bodies: Vec<(Body, Body)> = pairs.iter().map(|(a, b)| (body(a), body(b))).collect();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs_on_this_thread();
     let mut acc = 0.0;
     for _ in 0..1000 {
         for ((a, b), (bi, bj)) in pairs.iter().zip(&bodies) {
@@ -66,7 +82,11 @@ fn overlap_and_law_do_not_allocate() {
             }
         }
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs_on_this_thread();
+    // the counter itself must work, or the zero below proves nothing
+    let probe = std::hint::black_box(vec![acc; 3]);
+    assert_eq!(allocs_on_this_thread(), after + 1, "the counting allocator saw no allocation");
+    drop(probe);
     assert!(acc.is_finite());
     assert_eq!(
         after - before,
