@@ -121,12 +121,17 @@ fn volume_term_closes_the_momentum_balance() {
             let Ok(rve) = Rve::build(&s.asm, b, RveSize(size)) else {
                 continue;
             };
+            // Moments about the base particle (any point would do; the default is the centroid).
+            let c = s.x[b];
             let a = micropolar(
                 &rve,
                 &s.asm,
                 &st,
                 &s.inter,
-                &MicropolarOptions::default(),
+                &MicropolarOptions {
+                    centre: Some(c),
+                    ..MicropolarOptions::default()
+                },
                 &mut loads,
             );
             let complete = a.t_unadjusted() - a.t_vol.unwrap();
@@ -137,7 +142,6 @@ fn volume_term_closes_the_momentum_balance() {
                 (complete - a.t_virial).amax()
             );
             // Σ f^(i) = Σ m ẍ over the members.
-            let c = s.x[b];
             let (mut ma, mut mr) = (Vec2::zeros(), 0.0);
             for &m in &rve.members {
                 ma += s.mass[m] * s.acc[m];

@@ -21,7 +21,7 @@
 
 use micro_dem::bond::beam::BeamMaterial;
 use micro_dem::generate::{Region, Tessellation, dense_specimen};
-use micro_dem::homogenize::micropolar::{Loads, MicropolarOptions, micropolar};
+use micro_dem::homogenize::micropolar::{Loads, MicropolarOptions, current_centroid, micropolar};
 use micro_dem::homogenize::rve::{Assembly, Rve, RveSize, base_particles};
 use micro_dem::homogenize::statics::{
     BeamBond, EquilibriumOptions, add_internal_forces, beam_bonds, beam_interactions,
@@ -346,8 +346,10 @@ fn hill_condition_holds_for_affine_boundary_motion() {
             }
             inter.index(n);
             let (x, phi) = state_of(&q);
-            // Boundary rates: affine about the base's current centre; interior rates random
-            // (they do not enter the boundary sums).
+            // Boundary rates: affine about the centre of the averages (the centroid of ∂R₂),
+            // where the rotation rate is ω_c; interior rates random (they do not enter the
+            // boundary sums).
+            let centre = current_centroid(&rve, &x);
             let l = Matrix2::from_fn(|_, _| rng.random_range(-1.0..1.0));
             let kd = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
             let v0 = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
@@ -357,7 +359,7 @@ fn hill_condition_holds_for_affine_boundary_motion() {
                     .collect();
                 let mut w: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
                 for &k in &rve.boundary {
-                    let r = x[k] - x[base];
+                    let r = x[k] - centre;
                     v[k] = v0 + l * r;
                     w[k] = omega_c + kd.dot(&r);
                 }

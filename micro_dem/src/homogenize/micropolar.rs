@@ -16,12 +16,22 @@
 //!
 //! # Configuration and centre
 //! The dynamic quantities (T, M̃, M̄, T^vol, the Hill powers) use the current positions,
-//! `r = x_i − c` with the RVE centre `c` = the base particle's current centre (sect. 8.4.1:
-//! the base "moves together with the complete RVE"; any other point can be given), and `V₂` of
-//! the current polygon through the boundary centres: the Cauchy-type average, for which the
-//! angular-momentum balance (8.17) ties the stress asymmetry to the boundary moments exactly,
-//! `V₂ (T_21 − T_12) = −Σ m̄^(i)` in static equilibrium. `⟨T⟩` does not depend on `c` when
-//! `Σ f^(i) = 0` (equilibrium), `⟨M̄⟩` only when also `Σ m̄^(i) = 0`; `⟨M̃⟩` always does.
+//! `r = x_i − c` from the RVE centre `c`, and `V₂` of the current polygon through the boundary
+//! centres: the Cauchy-type average, for which the angular-momentum balance (8.17) ties the
+//! stress asymmetry to the boundary moments exactly, `V₂ (T_12 − T_21) = Σ m̄^(i)` in static
+//! equilibrium. `⟨T⟩` does not depend on `c` when `Σ f^(i) = 0` (equilibrium); `⟨M̄⟩` changes
+//! by `−(T_12 − T_21)(c' − c)` when `c` moves to `c'`, so it is independent of `c` only for a
+//! symmetric stress; `⟨M̃⟩` always depends on it.
+//!
+//! The centre is the area centroid `x̄` of the current polygon `∂R₂` unless another point is
+//! given. Why: (8.25)₂ comes from (8.21) with `A = M̃ + M̄`, whose divergence vanishes; split
+//! "by reasons", the couple stress alone has `div M̄ = T_12 − T_21 ≠ 0` (8.14; DESIGN.md's
+//! index order), and its volume average is `(1/V) ∮ (M̄·n) (x − c) da − (1/V) ∫ (x − c) div M̄
+//! dv`. The boundary sum is (8.25)₂; the dropped volume term is `−(x̄ − c)(T_12 − T_21)` for
+//! an asymmetry uniform over the RVE, and vanishes only for `c = x̄` (then the boundary sum
+//! alone is the volume average, whatever the asymmetry). Measured from the base particle instead (the seed's "centre",
+//! which may sit half a particle off the centroid of a small RVE), `⟨M̄⟩` of an RVE_5 in a shear
+//! band picks up a spurious `|T_12 − T_21| |x_b − x̄|`: the asymmetry times a lever arm.
 //!
 //! The displacement-based kinematic quantities (8.26)–(8.28) are linear kinematics referred
 //! to the reference configuration, as the seed stores `Δw^i`, `n^i` at the start (sect.
@@ -100,8 +110,9 @@ pub struct MicropolarOptions {
     /// The volume adjustment of the contact part of the stress (default: from the contact
     /// points).
     pub adjustment: Adjustment,
-    /// The point positions are measured from (current configuration); `None`: the base
-    /// particle's current centre.
+    /// The point positions are measured from (current configuration); `None`: the area
+    /// centroid of the current polygon `∂R₂` (module doc: the only choice for which (8.25)₂ is
+    /// the volume average of the couple stress when the stress is not symmetric).
     pub centre: Option<Vec2>,
 }
 
@@ -299,6 +310,21 @@ pub fn current_v2(rve: &Rve, x: &[Vec2]) -> f64 {
         .sum()
 }
 
+/// Area centroid of the current polygon through the boundary centres (the default centre of
+/// the dynamic averages, module doc).
+pub fn current_centroid(rve: &Rve, x: &[Vec2]) -> Vec2 {
+    let b = &rve.boundary;
+    let nb = b.len();
+    let (mut a, mut c) = (0.0, Vec2::zeros());
+    for i in 0..nb {
+        let (p, q) = (x[b[i]], x[b[(i + 1) % nb]]);
+        let w = cross(p, q);
+        a += w;
+        c += w * (p + q);
+    }
+    c / (3.0 * a)
+}
+
 /// `(1/V) Σ_segments ½ (a_i + a_{i+1}) ⊗ (Δw n)_i` over the current polygon (`Δw n` = the
 /// segment vector turned clockwise) for the per-boundary-particle vectors `a`.
 fn current_boundary_gradient(rve: &Rve, x: &[Vec2], a: impl Fn(usize) -> Vec2) -> Matrix2<f64> {
@@ -324,7 +350,7 @@ pub fn micropolar(
     loads: &mut Loads,
 ) -> MicropolarAverages {
     let x = state.x;
-    let c = opts.centre.unwrap_or(x[rve.base]);
+    let c = opts.centre.unwrap_or_else(|| current_centroid(rve, x));
     outward_loads(rve, state, inter, c, loads);
     let v2 = current_v2(rve, x);
     let v1 = rve.v1 * v2 / rve.v2;
