@@ -306,6 +306,19 @@ impl GradientFit {
         (sv / count as f64, sn / count as f64)
     }
 
+    /// `√(Σ_j |δw̃^j|² / p)` over the `p` fitted pairs (the base is not a pair): the RMS residual
+    /// of the least-squares fit, `√(J/p)` of (9.5).
+    pub fn residual_rms(&self) -> f64 {
+        let (mut s, mut p) = (0.0, 0usize);
+        for j in 0..self.residuals.len() {
+            if !self.is_base(j) {
+                s += self.residuals[j].norm_squared();
+                p += 1;
+            }
+        }
+        if p == 0 { 0.0 } else { (s / p as f64).sqrt() }
+    }
+
     /// Micro-rotation fluctuation `φ_j − ω(X_j)` of every particle, with the continuum
     /// rotation of the fitted field `ω = ½(∂u_2/∂X_1 − ∂u_1/∂X_2)` evaluated at the particle.
     pub fn rotation_fluctuation(&self, rotations: &[f64]) -> Vec<f64> {

@@ -63,6 +63,10 @@ pub struct GradientAverages {
     pub t_tilde: f64,
     /// `δW = (1/V) Σ f^(i)·Δx_t^(i)`, the boundary work (9.23).
     pub work: f64,
+    /// Root mean square of the variable fluctuation, `√(⟨|δw̃^j|²⟩)` over the pairs: the fit's
+    /// residual (9.5), `√(J/p)`. The fits are nested least squares, so it never grows with the
+    /// order (unlike `|w̃|`, the fitted constant).
+    pub dw_rms: f64,
     /// `(⟨δw̃⟩, ⟨δw̃_norm⟩)` over all pairs of the RVE (9.29), `N_* = N_R`.
     pub dw_rve: (Vec2, f64),
     /// The same over the boundary particles, `N_* = N_∂R`.
@@ -213,6 +217,7 @@ fn averages(
         ),
         t_tilde: t_tilde / v,
         work: work / v,
+        dw_rms: fit.residual_rms(),
         dw_rve: fit.mean_fluctuation(None),
         dw_boundary: fit.mean_fluctuation(Some(&rve.boundary_local)),
     }

@@ -767,6 +767,29 @@ impl Homogenization {
                     &format!("{name}_order{on}_G_norm"),
                     gr(&|a| a.g_norm()),
                 ));
+                // G_ijk = ∂²u_i/∂X_j∂X_k: [G111, G112, G122, G211, G212, G222].
+                g.point_data.push(Field::tensor(
+                    &format!("{name}_order{on}_G"),
+                    6,
+                    block
+                        .iter()
+                        .flat_map(|r| {
+                            let g = r.gradient(o).expect("requested").g;
+                            [
+                                g[0][(0, 0)],
+                                g[0][(0, 1)],
+                                g[0][(1, 1)],
+                                g[1][(0, 0)],
+                                g[1][(0, 1)],
+                                g[1][(1, 1)],
+                            ]
+                        })
+                        .collect(),
+                ));
+                g.point_data.push(Field::scalar(
+                    &format!("{name}_order{on}_dw_rms"),
+                    gr(&|a| a.dw_rms),
+                ));
                 g.point_data.push(Field::scalar(
                     &format!("{name}_order{on}_K_norm"),
                     gr(&|a| a.k_norm()),
