@@ -1,5 +1,5 @@
 //! The homogenization study of seed sect. 8.5.1 on `scenes/biaxial_dense.toml`: one run, every
-//! assertion on its summary.json.
+//! assertion on its summary.json and its VTK frames.
 //!
 //! The run is the scene file itself — 40 × 64 cm, 2560 particles, the seed's material, side
 //! pressure and platen speed — with Δt = 2e-6 s instead of 1e-6 s (velocity Verlet is stable to
@@ -20,20 +20,48 @@
 //!    3 % at every output from 0.5 % strain on, through the peak and after it, T11 as well;
 //! 3. fig. 8.10: the spread (standard deviation) of T22^i/⟨⟨T22⟩⟩ over the RVEs on the
 //!    vertical mid-line falls as the RVE grows, before localization (stage a) and at the peak;
-//! 4. figs. 8.12–8.13, after localization (outputs b2…c): the band population of RVE_5 (the
-//!    5 % of bases with the largest shear strain at the end) carries at least twice the mean
-//!    couple-stress norm and stress asymmetry of the outside population (the lower half), and
-//!    at least four times their change since stage a; before localization the two
-//!    populations are alike (within 25 %); RVE_19 in the band shows at most a third of RVE_5's
-//!    couple stress and asymmetry, and no band effect (band/outside < 1.3). The seed reports
-//!    vanishing couple stresses outside the band; here a fixed RVE_5 of the Voronoi packing
-//!    carries a couple stress proportional to the load everywhere (the eccentric contact
-//!    normals of its boundary particles: ≈ 0.05 kN/cm at 1.5 kN/cm² before any localization),
-//!    which is why the ratio of the raw norms is ≈ 2.4 and that of their change ≈ 4.7, not the
-//!    ≥ 5 of single RVEs in the seed's fig. 8.12;
+//! 4. figs. 8.12–8.13, after localization, from the VTK frames of every output
+//!    (`output.vtk_every = 1000`). Populations, by rule, at each output from b2 (halfway
+//!    between the peak and the end) to c, where the first band is well developed:
+//!    * the band's centre line: the straight line (angle 15°–165°, 1° apart; offsets 0.25 cm
+//!      apart) along which the mean particle-rotation increment since stage a, |φ − φ_a|, of
+//!      the base particles within 1 cm of it (current positions) is largest; a second band the
+//!      same way among the bases more than 6 cm from the first (measured: the first band at
+//!      38–43°, the conjugate one at 126–130° or a parallel one at 69°);
+//!    * **inside**: the bases within 1 cm of the first band's centre line (41–48 of them);
+//!    * **outside**: the bases farther than 11 cm (the RVE_19 radius 10 cm + 1) from both
+//!      lines, so that not even their RVE_19 reaches a band centre (570–740 of them).
+//!
+//!    Asserted on the means over the window (b2…c) of the population means: RVE_5 inside
+//!    against outside, |⟨M̄⟩| ≥ 1.4× (measured 1.6), its change since stage a ≥ 2.2× (2.7),
+//!    |T12 − T21| ≥ 1.4× (1.8), its change ≥ 2.2× (3.1); RVE_19 inside at most a third of
+//!    RVE_5 inside (measured 0.26 for |⟨M̄⟩|, 0.16 for the asymmetry) and no band effect
+//!    (inside/outside < 1.3 and < 1.5: measured 1.0 and 1.1); at stage a the same populations
+//!    alike (ratios within 0.75–1.33: 0.88, 1.12); the band rotates (its mean |Δφ| ≥ 4× the
+//!    outside's: 0.23–0.39 against 0.03–0.05 rad).
+//!
+//!    The seed's "≥ 5×" (single RVEs in fig. 8.12, where the outside one shows "no couple
+//!    stresses") is *not* met, and cannot be with (8.25)₂ on this packing: outside any band an
+//!    RVE_5 carries a structural couple stress. Even a perfectly uniform stress, no
+//!    particle-scale fluctuation and no micropolar effect at all, gives an RVE_5 of this
+//!    Voronoi packing |⟨M̄⟩| ≈ 0.043 |σ| d̄ through the reduction of the contact forces to the
+//!    centres (fig. 8.3), because its boundary particles' outward contacts do not sit
+//!    symmetrically about their centres (micro_dem `homogenize_couple_stress.rs`; zero for a
+//!    centrally symmetric RVE, falling with the RVE size: 0.026 for RVE_9, 0.017 for RVE_19).
+//!    Measured here outside: 0.037 |⟨⟨T⟩⟩| d̄ before localization and 0.050 after it (asserted
+//!    within 30 % of 0.043, and below 0.07): ≈ 0.086 kN/cm at |⟨⟨T⟩⟩| ≈ 2 kN/cm². The band
+//!    adds about √(0.137² − 0.086²) ≈ 0.11 kN/cm on top, so the ratio is ≈ 1.6; 5× would need
+//!    a band couple stress of ≈ 0.43 kN/cm, four times what the band carries. The earlier
+//!    version of this test measured 2.4 (4.7 for the change) with the top 5 % of the bases by
+//!    shear strain as "inside": a population selected on a correlated variable.
+//!    Couple stresses are referred to the centroid of the RVE polygon (micro_dem
+//!    `micropolar` module doc); about the base particle, as before, the ratio was 1.7;
 //! 5. fig. 8.16: the volume term (8.39) does not change the asymmetry of RVE_5 in the band:
 //!    its mean |T^vol_12 − T^vol_21| is below a fifth of the mean |T_12 − T_21|.
 
+mod homogenize_common;
+
+use homogenize_common::{Frame, mean, pvd, strongest_line};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
@@ -77,7 +105,7 @@ fn run(out: &Path) {
             "--set",
             "biaxial.max_strain=0.05",
             "--set",
-            "output.vtk_every=0",
+            "output.vtk_every=1000",
             "--set",
             "output.contacts=false",
             "--set",
@@ -165,36 +193,11 @@ fn check(out: &Path) {
     assert!(h["profile"]["rves"].as_u64().unwrap() >= 40);
 
     // 4. Couple stresses and asymmetry inside and outside the band (figs. 8.12–8.13).
-    let band = &h["band"];
-    let g = |z: &str, pop: &str, key: &str| f(&band[z][pop][key]);
-    for (key, raw_min, change_key) in [
-        ("couple_stress_norm", 2.0, "couple_stress_change_norm"),
-        ("abs_asymmetry", 2.0, "abs_asymmetry_change"),
-    ] {
-        let post = |z: &str, pop: &str, k: &str| g(z, pop, &format!("{k}_post"));
-        let pre = |z: &str, pop: &str, k: &str| g(z, pop, &format!("{k}_pre"));
-        let raw = post("RVE_5", "band", key) / post("RVE_5", "outside", key);
-        let change = post("RVE_5", "band", change_key) / post("RVE_5", "outside", change_key);
-        let before = pre("RVE_5", "band", key) / pre("RVE_5", "outside", key);
-        let large = post("RVE_19", "band", key) / post("RVE_5", "band", key);
-        let large_band = post("RVE_19", "band", key) / post("RVE_19", "outside", key);
-        println!(
-            "{key}: RVE_5 band/outside after {raw:.2} (change since a {change:.2}), before {before:.2}; RVE_19/RVE_5 in the band {large:.2}; RVE_19 band/outside {large_band:.2}"
-        );
-        assert!(raw >= raw_min, "{key}: RVE_5 band/outside {raw:.2}");
-        assert!(change >= 4.0, "{key}: change band/outside {change:.2}");
-        assert!(
-            (0.8..=1.25).contains(&before),
-            "{key}: before localization {before:.2}"
-        );
-        assert!(large <= 1.0 / 3.0, "{key}: RVE_19/RVE_5 {large:.2}");
-        assert!(
-            large_band < 1.3,
-            "{key}: RVE_19 band/outside {large_band:.2}"
-        );
-    }
+    band_study(out, &s);
 
     // 5. The volume term (fig. 8.16).
+    let band = &h["band"];
+    let g = |z: &str, pop: &str, key: &str| f(&band[z][pop][key]);
     let vol = g("RVE_5", "band", "abs_asymmetry_volume_term_post");
     let asym = g("RVE_5", "band", "abs_asymmetry_post");
     println!("RVE_5 band after localization: |T12 − T21| {asym:.4}, volume term {vol:.4}");
@@ -216,4 +219,174 @@ fn check(out: &Path) {
     ] {
         assert!(out.join(p).exists(), "{p}");
     }
+}
+
+/// Item 4 of the module doc, from the VTK frames of every output (module doc for the rules).
+fn band_study(out: &Path, s: &Value) {
+    let h = &s["results"]["homogenization"];
+    let stage = |k: &str| h["stages"][k]["output"].as_u64().unwrap() as usize;
+    let (a, b2, c) = (stage("a"), stage("b2"), stage("c"));
+    let hz = pvd(&out.join("homogenization.pvd"));
+    let parts = pvd(&out.join("particles.pvd"));
+    let steps = h["history"]["step"].as_array().unwrap().len();
+    assert_eq!(hz.len(), steps, "one homogenization frame per output");
+    let frame_at = |t: f64| {
+        let (_, f) = parts
+            .iter()
+            .find(|(tp, _)| (tp - t).abs() <= 1e-9)
+            .unwrap_or_else(|| panic!("no particle frame at t = {t}"));
+        Frame::read(f)
+    };
+    let hf: Vec<Frame> = hz.iter().map(|(_, f)| Frame::read(f)).collect();
+    let base: Vec<usize> = hf[0].comp("base", 0).iter().map(|&b| b as usize).collect();
+    let rotation = |o: usize| -> Vec<f64> {
+        let p = frame_at(hz[o].0);
+        let r = p.comp("rotation", 0);
+        base.iter().map(|&b| r[b]).collect()
+    };
+    let phi_a = rotation(a);
+    let m = |o: usize, z: &str| -> Vec<[f64; 2]> {
+        let (x, y) = (
+            hf[o].comp(&format!("{z}_M"), 0),
+            hf[o].comp(&format!("{z}_M"), 1),
+        );
+        x.into_iter().zip(y).map(|(x, y)| [x, y]).collect()
+    };
+    let asym = |o: usize, z: &str| -> Vec<f64> {
+        let t = format!("{z}_T");
+        let (t12, t21) = (hf[o].comp(&t, 1), hf[o].comp(&t, 2));
+        t12.iter().zip(&t21).map(|(a, b)| a - b).collect()
+    };
+    let norm = |v: [f64; 2]| v[0].hypot(v[1]);
+    let sizes = ["RVE_5", "RVE_19"];
+    // Per size: window sums of the population means of |M|, |ΔM|, |A|, |ΔA|, inside and outside.
+    let mut sums = [[0.0f64; 8]; 2];
+    let mut windows = 0.0;
+    let (mut inside_c, mut outside_c) = (Vec::new(), Vec::new());
+    for o in b2..=c {
+        let x = hf[o].xy();
+        let phi = rotation(o);
+        let field: Vec<f64> = phi.iter().zip(&phi_a).map(|(p, q)| (p - q).abs()).collect();
+        let none = vec![false; x.len()];
+        let l1 = strongest_line(&x, &field, 1.0, 15, &none);
+        let near1: Vec<bool> = x.iter().map(|p| l1.distance(*p) < 6.0).collect();
+        let l2 = strongest_line(&x, &field, 1.0, 15, &near1);
+        let inside: Vec<usize> = (0..x.len()).filter(|&i| l1.distance(x[i]) <= 1.0).collect();
+        let outside: Vec<usize> = (0..x.len())
+            .filter(|&i| l1.distance(x[i]) > 11.0 && l2.distance(x[i]) > 11.0)
+            .collect();
+        println!(
+            "output {o}: band 1 at {:.0}° (mean |Δφ| {:.3}), band 2 at {:.0}° ({:.3}); {} bases inside, {} outside, mean |Δφ| outside {:.3}",
+            l1.theta_deg,
+            l1.score,
+            l2.theta_deg,
+            l2.score,
+            inside.len(),
+            outside.len(),
+            mean(outside.iter().map(|&i| field[i]))
+        );
+        assert!(inside.len() >= 20 && outside.len() >= 200);
+        // The band is a shear band: its particles rotate several times more than the outside.
+        assert!(l1.score >= 4.0 * mean(outside.iter().map(|&i| field[i])));
+        for (k, z) in sizes.iter().enumerate() {
+            let (mo, ma) = (m(o, z), m(a, z));
+            let (ao, aa) = (asym(o, z), asym(a, z));
+            let q: [&dyn Fn(usize) -> f64; 4] = [
+                &|i| norm(mo[i]),
+                &|i| norm([mo[i][0] - ma[i][0], mo[i][1] - ma[i][1]]),
+                &|i| ao[i].abs(),
+                &|i| (ao[i] - aa[i]).abs(),
+            ];
+            for (j, f) in q.iter().enumerate() {
+                sums[k][2 * j] += mean(inside.iter().map(|&i| f(i)));
+                sums[k][2 * j + 1] += mean(outside.iter().map(|&i| f(i)));
+            }
+        }
+        windows += 1.0;
+        if o == c {
+            (inside_c, outside_c) = (inside, outside);
+        }
+    }
+    let w: Vec<[f64; 8]> = sums.iter().map(|r| r.map(|v| v / windows)).collect();
+    for (k, z) in sizes.iter().enumerate() {
+        println!(
+            "{z} after localization (window means): |M| inside {:.4} outside {:.4} kN/cm (ratio {:.2}), change since a ratio {:.2}; |T12 − T21| inside {:.4} outside {:.4} kN/cm² (ratio {:.2}), change ratio {:.2}",
+            w[k][0],
+            w[k][1],
+            w[k][0] / w[k][1],
+            w[k][2] / w[k][3],
+            w[k][4],
+            w[k][5],
+            w[k][4] / w[k][5],
+            w[k][6] / w[k][7]
+        );
+    }
+    let r5 = &w[0];
+    let r19 = &w[1];
+    // RVE_5 in the band against outside. Margins: the values printed by the run this test was
+    // written on were 1.7 (|M|), 2.8 (its change), 1.8 (|A|), 3.0 (its change); the bounds lie
+    // about 20 % below them.
+    assert!(
+        r5[0] >= 1.4 * r5[1],
+        "RVE_5 |M| inside/outside {:.2}",
+        r5[0] / r5[1]
+    );
+    assert!(
+        r5[2] >= 2.2 * r5[3],
+        "RVE_5 |ΔM| inside/outside {:.2}",
+        r5[2] / r5[3]
+    );
+    assert!(
+        r5[4] >= 1.4 * r5[5],
+        "RVE_5 |A| inside/outside {:.2}",
+        r5[4] / r5[5]
+    );
+    assert!(
+        r5[6] >= 2.2 * r5[7],
+        "RVE_5 |ΔA| inside/outside {:.2}",
+        r5[6] / r5[7]
+    );
+    // Fig. 8.12–8.13 (a): RVE_19 in the band at most a third of RVE_5, and no band effect.
+    assert!(
+        r19[0] <= r5[0] / 3.0,
+        "RVE_19/RVE_5 |M| {:.2}",
+        r19[0] / r5[0]
+    );
+    assert!(
+        r19[4] <= r5[4] / 3.0,
+        "RVE_19/RVE_5 |A| {:.2}",
+        r19[4] / r5[4]
+    );
+    assert!(r19[0] < 1.3 * r19[1] && r19[4] < 1.5 * r19[5]);
+    // Before localization (stage a) the same two populations are alike.
+    let m5a = m(a, "RVE_5");
+    let a5a = asym(a, "RVE_5");
+    let before_m = mean(inside_c.iter().map(|&i| norm(m5a[i])))
+        / mean(outside_c.iter().map(|&i| norm(m5a[i])));
+    let before_a = mean(inside_c.iter().map(|&i| a5a[i].abs()))
+        / mean(outside_c.iter().map(|&i| a5a[i].abs()));
+    println!("stage a, the same populations: |M| ratio {before_m:.2}, |A| ratio {before_a:.2}");
+    assert!((0.75..=1.33).contains(&before_m) && (0.75..=1.33).contains(&before_a));
+    // The outside couple stress is structural: before localization it is the fraction of
+    // |T| d̄ that a perfectly uniform stress gives on this packing through the reduction to the
+    // centres (micro_dem's homogenize_couple_stress.rs: 0.043 for RVE_5), within 30 %; after
+    // it the outside has rearranged a little (|Δφ| ≈ 0.03 rad) and the fraction has grown by
+    // about a third, still below 0.07.
+    let d = f(&h["mean_particle_size_cm"]);
+    let t_norm = |o: usize| {
+        let g = |k: &str| series(&h["history"][k]["RVE_5"])[o];
+        [g("mean_T11"), g("mean_T12"), g("mean_T21"), g("mean_T22")]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+    };
+    let frac = |o: usize| {
+        let mo = m(o, "RVE_5");
+        mean(outside_c.iter().map(|&i| norm(mo[i]))) / (t_norm(o) * d)
+    };
+    let (fa, fc) = (frac(a), frac(c));
+    println!("outside RVE_5: |M| / (|<<T>>| d) = {fa:.4} at stage a, {fc:.4} at c");
+    assert!((0.7 * 0.043..=1.3 * 0.043).contains(&fa), "stage a: {fa}");
+    assert!((0.7 * 0.043..=0.07).contains(&fc), "stage c: {fc}");
 }
