@@ -263,8 +263,8 @@ fn band_study(out: &Path, s: &Value) {
     let mut sums = [[0.0f64; 8]; 2];
     let mut windows = 0.0;
     let (mut inside_c, mut outside_c) = (Vec::new(), Vec::new());
-    for o in b2..=c {
-        let x = hf[o].xy();
+    for (o, frame) in hf.iter().enumerate().take(c + 1).skip(b2) {
+        let x = frame.xy();
         let phi = rotation(o);
         let field: Vec<f64> = phi.iter().zip(&phi_a).map(|(p, q)| (p - q).abs()).collect();
         let none = vec![false; x.len()];
