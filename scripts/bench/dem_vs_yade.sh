@@ -41,16 +41,17 @@ for case in "2560:40:64" "10000:80:125"; do
       yade -j"$T" -n -x scripts/bench/yade_biaxial.py "$N" "$STEPS" 2>/dev/null | grep '^{' | \
         python3 -c "import json,sys;print(json.loads(sys.stdin.read())['particle_steps_per_s'])"
     done | median)
-    echo "{\"particles\": $N, \"threads\": $T, \"steps\": $STEPS, \"fedem\": $f, \"yade\": $y}" >> "$results"
+    load=$(cut -d' ' -f1 /proc/loadavg)
+    echo "{\"particles\": $N, \"threads\": $T, \"steps\": $STEPS, \"fedem\": $f, \"yade\": $y, \"load1\": $load}" >> "$results"
   done
 done
 
 python3 - "$results" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
-print("| particles | threads | fedem particle-steps/s | per core | Yade particle-steps/s | per core | fedem/Yade |")
-print("|---:|---:|---:|---:|---:|---:|---:|")
+print("| particles | threads | fedem particle-steps/s | per core | Yade particle-steps/s | per core | fedem/Yade | load avg (1 min) |")
+print("|---:|---:|---:|---:|---:|---:|---:|---:|")
 for r in rows:
     t = r["threads"]
-    print(f"| {r['particles']} | {t} | {r['fedem']:.3e} | {r['fedem']/t:.3e} | {r['yade']:.3e} | {r['yade']/t:.3e} | {r['fedem']/r['yade']:.2f} |")
+    print(f"| {r['particles']} | {t} | {r['fedem']:.3e} | {r['fedem']/t:.3e} | {r['yade']:.3e} | {r['yade']/t:.3e} | {r['fedem']/r['yade']:.2f} | {r['load1']:.2f} |")
 PY
