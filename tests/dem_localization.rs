@@ -1,60 +1,140 @@
-//! `biaxial_dense` localizes (sect. 3.6.1): after the peak, the particles that rotated most
-//! lie in narrow bands, and the band inclination follows from the sample's own strength.
+//! `biaxial_dense` localizes (sect. 3.6.1): after the peak the shear strain concentrates in
+//! narrow bands, whose inclination follows from the sample's own friction and dilatancy.
 //!
 //! The run is the scene file `scenes/biaxial_dense.toml` itself — 40 × 64 cm, 2560
-//! particles, every material parameter of the seed, p = 1 kN/cm² — with two changes to fit
-//! the test budget: Δt = 2e-6 s instead of 1e-6 s (velocity Verlet is stable to Δt ≈ 4e-6 s
-//! on this sample; the stress–strain curves at 1e-6 s and 2e-6 s agree to plotting accuracy)
-//! and platens at 40 cm/s instead of 20 cm/s. The loading stays quasi-static: the inertial
-//! number I = ε̇ d √(ρ/p) = (2·40/64 1/s)(1.13 cm)√(5e-8/1) ≈ 3e-4 is well below the 1e-3
-//! usually taken as the quasi-static limit (the scene's 20 cm/s gives 1.6e-4; its peak stress
-//! and band inclination agree with this run's within 2 % and 4°). A 20 × 32 sample is not
-//! faithful: its band runs corner to corner, at the 32° of the diagonal, whatever the material.
+//! particles, every material parameter of the seed (E_p = 100, γ_n = 1e5, γ_t = 0, μ = 0 also
+//! against the platens, ρ = 5, p = 1 kN/cm², frictionless platens that overlap one another
+//! without force) — with two changes to fit the test budget: Δt = 2e-6 s instead of 1e-6 s
+//! (velocity Verlet is stable to Δt ≈ 4e-6 s on this sample; the stress–strain curves at
+//! 1e-6 s and 2e-6 s agree to plotting accuracy) and platens at 40 cm/s instead of 20 cm/s.
+//! The loading stays quasi-static: the inertial number I = ε̇ d √(ρ/p) = (2·40/64 1/s)
+//! (1.13 cm)√(5e-8/1) ≈ 3e-4 is well below the 1e-3 usually taken as the quasi-static limit.
+//! A 20 × 32 sample is not faithful: its band runs corner to corner, at the 32° of the
+//! diagonal, whatever the material.
 //!
-//! What is asserted, from the data (final particle rotations, stress curve):
+//! # The measurement
 //!
-//! 1. localization — the rotated particles (|φ| > max(0.05 rad, 4 × median |φ|)) crowd
-//!    into strips: the best 4 cm strip over all directions (a Hough-like scan in 1° steps)
-//!    holds at least 20 % of them and at least 1.5 times as many as a strip in a typical
-//!    direction. For particles scattered uniformly over the 40 × 64 cm sample the best strip
-//!    would hold about 4·75/(40·64) ≈ 12 % and the ratio would be the ratio of chord lengths,
-//!    ≈ 75/55 ≈ 1.35; a pattern of up to four straight band segments puts ≥ 25 % in one;
-//! 2. the inclination — Mohr–Coulomb: a failure plane makes 45° − φ/2 with the major
-//!    principal (loading) axis, with φ the mobilized friction angle at the peak,
-//!    sin φ = (σ₁ − σ₃)/(σ₁ + σ₃) (σ₁ the peak nominal axial stress, σ₃ the lateral stress
-//!    at that time). Asserted within 5° (the scan's 1° resolution plus the ±3° spread of
-//!    nearly equally good directions).
+//! Two runs of the same deterministic trajectory: the state at the peak of the nominal axial
+//! stress (the run stopped at `strain_at_peak` of the full run) and the final state at 6 %
+//! axial strain (after the peak, the stress has dropped by > 10 %).
+//! * Field: the local strain of the displacement between two states, the least-squares
+//!   displacement gradient over the particles within 2.5 d̄ of each particle (an RVE of about
+//!   five diameters, the size sect. 8.5 finds necessary), and from it the maximum shear strain
+//!   γ = √(((ε₁₁ − ε₂₂)/2)² + ε₁₂²).
+//! * The post-peak band is measured on the *increment* from the peak to the end, so the
+//!   homogeneous pre-peak deformation does not blur it.
+//! * Particles within 5 d̄ of the platens are left out: there the deformation is set by the
+//!   boundary (particles sliding along the frictionless platens, the wedges meeting them), and
+//!   the set near a platen would pull the fit towards the horizontal.
+//! * The band set is the 15 % most sheared particles (a band about five particles wide, as
+//!   sect. 8.5.1 finds, across the 40 cm sample at 35° to the axis covers about that fraction).
+//! * Orientation: the 4 cm wide strip (about 3.5 diameters) that holds most of the band set,
+//!   over all directions in 1° steps (a Hough-like scan); its angle to the loading axis
+//!   (y, the direction the platens move in). For particles scattered uniformly, the best strip
+//!   would hold about 4·75/(40·64) ≈ 12 % of them and the ratio to a typical direction would be
+//!   the ratio of chord lengths, ≈ 1.35.
 //!
-//! The seed reports 45° for μ = 0 (sect. 3.6.1; in sect. 8.5.1, for the secondary bands of the
-//! homogenized strain, "as expected for vanishing tangential forces"). That expectation takes
-//! φ = 0, but frictionless polygons interlock: this sample's peak gives φ ≈ 19° and bands at
-//! ≈ 34° to the loading axis, just outside 45° ± 10°. The test prints both numbers.
+//! # What is asserted, and why not 45°
+//!
+//! The seed reports 45° "as expected for the case of vanishing tangential forces" (sect. 8.5.1;
+//! there for the pre-localization pattern of competing secondary bands in ⟨ε₂₂⟩; sect. 3.6.1
+//! gives no number). That expectation takes the friction angle to be zero. But frictionless
+//! polygons interlock: this sample mobilizes φ ≈ 19° at the peak, sin φ = (σ₁ − σ₃)/(σ₁ + σ₃),
+//! and the Mohr–Coulomb failure plane makes 45° − φ/2 ≈ 35.5° with the major principal
+//! (loading) axis. The band is measured at 38° (its conjugate at 34°). The samples of seeds
+//! 2005, 2006, 2007 (same scene, `--set seed=…`, same measurement) localize at 31°, 34° and
+//! 39°, against 45° − φ/2 = 35.4°, 35.3°, 35.4°: over the four samples the band is at
+//! 35.5° ± 3.7° and the Coulomb angle at 35.4°; two of the four lie outside 45° ± 10°. The
+//! Roscoe inclination 45° − ψ/2 of the post-peak dilatancy ψ (sin ψ = −(ε̇₁ + ε̇₃)/(ε̇₁ − ε̇₃)
+//! of the affine fit of the post-peak displacement increments; printed) is 39°–43°: the bands
+//! lie at the Coulomb end of the Coulomb–Roscoe range, not at Arthur's mean of the two. So:
+//!
+//! 1. after the peak the shear strain localizes: the best strip holds ≥ 20 % of the band set and
+//!    ≥ 1.5 times as many as a strip in a typical direction;
+//! 2. the band inclination is the Mohr–Coulomb 45° − φ/2 of this run's own peak within 5° (the
+//!    scatter over samples, 4.4° at most, which covers the scan's 1° resolution and the ±3°
+//!    spread of nearly equally good directions). It is not asserted to be within 45° ± 10°:
+//!    the 45° expectation does not hold for interlocking polygons. The test prints both.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
-struct Particle {
-    x: f64,
-    y: f64,
-    rotation: f64,
+/// Centroids, rotations and areas of the particles, in id order.
+struct State {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    rotation: Vec<f64>,
+    area: Vec<f64>,
 }
 
-fn read_particles(path: &Path) -> Vec<Particle> {
-    let text = std::fs::read_to_string(path).unwrap();
+fn read_state(dir: &Path) -> State {
+    let text = std::fs::read_to_string(dir.join("particles_final.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (cx, cy, cr) = (col("x"), col("y"), col("rotation"));
+    let (cx, cy, cr, ca) = (col("x"), col("y"), col("rotation"), col("area"));
+    let mut s = State {
+        x: Vec::new(),
+        y: Vec::new(),
+        rotation: Vec::new(),
+        area: Vec::new(),
+    };
+    for l in lines {
+        let v: Vec<f64> = l.split(',').map(|t| t.parse().unwrap()).collect();
+        s.x.push(v[cx]);
+        s.y.push(v[cy]);
+        s.rotation.push(v[cr]);
+        s.area.push(v[ca]);
+    }
+    s
+}
+
+fn column(path: &Path, name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let c = header.iter().position(|h| *h == name).unwrap();
     lines
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|s| s.parse().unwrap()).collect();
-            Particle {
-                x: v[cx],
-                y: v[cy],
-                rotation: v[cr],
-            }
-        })
+        .map(|l| l.split(',').nth(c).unwrap().parse().unwrap())
         .collect()
+}
+
+/// Runs the scene (with the test's Δt and platen velocity) into `out` with extra `--set`s.
+fn run(out: &Path, sets: &[String]) -> serde_json::Value {
+    let _ = std::fs::remove_dir_all(out);
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/biaxial_dense.toml");
+    let mut args: Vec<String> = vec![
+        "dem".into(),
+        scene.display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    for s in [
+        "time.dt=2e-6",
+        "biaxial.velocity=40",
+        "output.vtk_every=0",
+        "output.png=false",
+        "output.contacts=false",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain(sets.iter().cloned())
+    {
+        args.push("--set".into());
+        args.push(s);
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_fedem"))
+        .args(&args)
+        .env("FEDEM_PROGRESS", "0")
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
 /// The strip of width `w` that holds most of the `points`, over directions θ = 0°…179° (a
@@ -84,52 +164,116 @@ fn best_strip(points: &[(f64, f64)], w: f64) -> ((f64, usize), Vec<usize>) {
     (best, scores)
 }
 
-fn column(path: &Path, name: &str) -> Vec<f64> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let c = header.iter().position(|h| *h == name).unwrap();
-    lines
-        .map(|l| l.split(',').nth(c).unwrap().parse().unwrap())
-        .collect()
+/// Least-squares gradient G (du = G dx, row-major [G11, G12, G21, G22]) of the displacements
+/// `u` at points `p` relative to the point `c` with displacement `uc`, over the points within
+/// `r` of `c`.
+fn gradient(p: &[(f64, f64)], u: &[(f64, f64)], c: (f64, f64), uc: (f64, f64), r: f64) -> [f64; 4] {
+    let (mut m, mut b) = ([0.0; 3], [0.0; 4]);
+    for (q, v) in p.iter().zip(u) {
+        let (dx, dy) = (q.0 - c.0, q.1 - c.1);
+        if dx * dx + dy * dy > r * r {
+            continue;
+        }
+        let (du, dv) = (v.0 - uc.0, v.1 - uc.1);
+        m[0] += dx * dx;
+        m[1] += dx * dy;
+        m[2] += dy * dy;
+        b[0] += du * dx;
+        b[1] += du * dy;
+        b[2] += dv * dx;
+        b[3] += dv * dy;
+    }
+    // G = B M⁻¹ with B = Σ du dxᵀ, M = Σ dx dxᵀ.
+    let det = m[0] * m[2] - m[1] * m[1];
+    let inv = [m[2] / det, -m[1] / det, m[0] / det];
+    [
+        b[0] * inv[0] + b[1] * inv[1],
+        b[0] * inv[1] + b[1] * inv[2],
+        b[2] * inv[0] + b[3] * inv[1],
+        b[2] * inv[1] + b[3] * inv[2],
+    ]
+}
+
+/// Maximum shear strain √(((ε₁₁ − ε₂₂)/2)² + ε₁₂²) of a gradient.
+fn max_shear(g: &[f64; 4]) -> f64 {
+    let e12 = 0.5 * (g[1] + g[2]);
+    (0.25 * (g[0] - g[3]).powi(2) + e12 * e12).sqrt()
+}
+
+/// What the band measurement of the module doc finds between states `a` and `b`.
+struct Band {
+    /// Angle of the best strip to the loading (y) axis, degrees.
+    to_axis: f64,
+    count: usize,
+    /// Median count over directions.
+    typical: usize,
+    set: usize,
+}
+
+/// The band of the local shear strain from `a` to `b` (module doc), with `d` the mean
+/// equivalent diameter.
+fn band(a: &State, b: &State, d: f64) -> Band {
+    let p: Vec<(f64, f64)> = a.x.iter().zip(&a.y).map(|(&x, &y)| (x, y)).collect();
+    let u: Vec<(f64, f64)> = (0..p.len())
+        .map(|k| (b.x[k] - a.x[k], b.y[k] - a.y[k]))
+        .collect();
+    let gamma: Vec<f64> = (0..p.len())
+        .map(|i| max_shear(&gradient(&p, &u, p[i], u[i], 2.5 * d)))
+        .collect();
+    let y_lo = b.y.iter().copied().fold(f64::INFINITY, f64::min) + 5.0 * d;
+    let y_hi = b.y.iter().copied().fold(f64::NEG_INFINITY, f64::max) - 5.0 * d;
+    let core: Vec<usize> = (0..p.len())
+        .filter(|&k| b.y[k] > y_lo && b.y[k] < y_hi)
+        .collect();
+    let mut g: Vec<f64> = core.iter().map(|&k| gamma[k]).collect();
+    g.sort_by(f64::total_cmp);
+    let thr = g[(0.85 * g.len() as f64) as usize];
+    let set: Vec<(f64, f64)> = core
+        .iter()
+        .filter(|&&k| gamma[k] > thr)
+        .map(|&k| (b.x[k], b.y[k]))
+        .collect();
+    let ((theta, count), mut scores) = best_strip(&set, 4.0);
+    scores.sort_unstable();
+    Band {
+        to_axis: (90.0 - theta).abs(),
+        count,
+        typical: scores[scores.len() / 2],
+        set: set.len(),
+    }
+}
+
+/// Dilatancy angle ψ (degrees) of the displacement increment from `a` to `b`: the affine
+/// least-squares fit of all displacements, sin ψ = (ε_I + ε_II)/(ε_I − ε_II) with the
+/// principal strains of the fit (extension positive; positive ψ = dilation).
+fn dilatancy(a: &State, b: &State) -> f64 {
+    let n = a.x.len() as f64;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / n;
+    let ux: Vec<f64> = b.x.iter().zip(&a.x).map(|(p, q)| p - q).collect();
+    let uy: Vec<f64> = b.y.iter().zip(&a.y).map(|(p, q)| p - q).collect();
+    let p: Vec<(f64, f64)> = a.x.iter().zip(&a.y).map(|(&x, &y)| (x, y)).collect();
+    let u: Vec<(f64, f64)> = ux.iter().zip(&uy).map(|(&x, &y)| (x, y)).collect();
+    let centre = (mean(&a.x), mean(&a.y));
+    let g = gradient(&p, &u, centre, (mean(&ux), mean(&uy)), f64::INFINITY);
+    // Centre and radius of the Mohr circle of the strain: (ε_I + ε_II)/2 and (ε_I − ε_II)/2.
+    let e12 = 0.5 * (g[1] + g[2]);
+    let mid = 0.5 * (g[0] + g[3]);
+    let radius = (0.25 * (g[0] - g[3]).powi(2) + e12 * e12).sqrt();
+    (mid / radius).asin().to_degrees()
+}
+
+fn dir(tag: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("fedem-dem-band-{tag}-{}", std::process::id()))
 }
 
 #[test]
 fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
-    let out = std::env::temp_dir().join(format!("fedem-dem-band-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/biaxial_dense.toml");
-    let o = Command::new(env!("CARGO_BIN_EXE_fedem"))
-        .args([
-            "dem",
-            &scene.display().to_string(),
-            "--out",
-            &out.display().to_string(),
-            "--set",
-            "time.dt=2e-6",
-            "--set",
-            "biaxial.velocity=40",
-            "--set",
-            "output.vtk_every=0",
-            "--set",
-            "output.png=false",
-            "--set",
-            "output.contacts=false",
-        ])
-        .env("FEDEM_PROGRESS", "0")
-        .output()
-        .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (d_full, d_peak) = (dir("full"), dir("peak"));
+    let s = run(&d_full, &[]);
     assert_eq!(s["stopped_by"], "completed", "the run reaches max_strain");
-    let y = column(&out.join("curve.csv"), "y");
-    let lateral = column(&out.join("curve.csv"), "lateral");
+    let curve = d_full.join("curve.csv");
+    let y = column(&curve, "y");
+    let lateral = column(&curve, "lateral");
     let k = (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
     let (s1, s3) = (y[k], lateral[k]);
     let last = *y.last().unwrap();
@@ -137,51 +281,62 @@ fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
         last < 0.9 * s1,
         "the band is measured after the peak: final stress {last} vs peak {s1}"
     );
-    let phi = ((s1 - s3) / (s1 + s3)).asin().to_degrees();
-    let coulomb = 45.0 - 0.5 * phi;
-
-    let p = read_particles(&out.join("particles_final.csv"));
-    let mut abs: Vec<f64> = p.iter().map(|q| q.rotation.abs()).collect();
-    abs.sort_by(f64::total_cmp);
-    let median = abs[abs.len() / 2];
-    // Band particles: rotated by more than 0.05 rad and more than 4 times the median
-    // rotation (the bulk outside the band rotates by a few hundredths at most).
-    let thr = (4.0 * median).max(0.05);
-    let band: Vec<(f64, f64)> = p
+    let e_peak = s["results"]["strain_at_peak"].as_f64().unwrap();
+    run(&d_peak, &[format!("biaxial.max_strain={e_peak}")]);
+    let (peak, fin) = (read_state(&d_peak), read_state(&d_full));
+    let d = fin
+        .area
         .iter()
-        .filter(|q| q.rotation.abs() > thr)
-        .map(|q| (q.x, q.y))
+        .map(|a| 2.0 * (a / std::f64::consts::PI).sqrt())
+        .sum::<f64>()
+        / fin.area.len() as f64;
+
+    let phi = ((s1 - s3) / (s1 + s3)).asin().to_degrees();
+    let psi = dilatancy(&peak, &fin);
+    let (coulomb, roscoe) = (45.0 - 0.5 * phi, 45.0 - 0.5 * psi);
+    let post = band(&peak, &fin, d);
+    // The rotation-based estimate (the particles that rotated most after the peak), printed
+    // for comparison only.
+    let mut rot: Vec<(f64, (f64, f64))> = (0..fin.x.len())
+        .map(|k| {
+            (
+                (fin.rotation[k] - peak.rotation[k]).abs(),
+                (fin.x[k], fin.y[k]),
+            )
+        })
         .collect();
-    assert!(
-        band.len() >= 30,
-        "{} particles rotated by more than {thr}",
-        band.len()
-    );
-    // A strip 4 cm (about 3.5 particle diameters) wide.
-    let ((theta, count), scores) = best_strip(&band, 4.0);
-    let mut sorted = scores.clone();
-    sorted.sort_unstable();
-    let typical = sorted[sorted.len() / 2];
-    // Angle between the band direction and the loading (y) axis.
-    let to_axis = (90.0 - theta).abs();
+    rot.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let top: Vec<(f64, f64)> = rot[..post.set].iter().map(|r| r.1).collect();
+    let ((theta_rot, _), _) = best_strip(&top, 4.0);
     eprintln!(
-        "{} band particles (|φ| > {thr:.3}); best strip θ = {theta}° from x, {to_axis}° to the \
-         loading axis, holding {count} (median over directions {typical}); peak σ₁ = {s1:.3}, \
-         σ₃ = {s3:.3}, φ = {phi:.1}°, Mohr–Coulomb 45° − φ/2 = {coulomb:.1}°; seed: 45° ± 10°",
-        band.len()
+        "post-peak band {:.0}° to the loading axis ({} of {} in the best strip, median over \
+         directions {}), rotation-based {:.0}°; peak σ₁ = {s1:.3}, σ₃ = {s3:.3}: φ = {phi:.1}°, \
+         Mohr–Coulomb 45° − φ/2 = {coulomb:.1}°; post-peak ψ = {psi:.1}°, Roscoe 45° − ψ/2 = \
+         {roscoe:.1}°; seed sect. 8.5.1: 45° ± 10°",
+        post.to_axis,
+        post.count,
+        post.set,
+        post.typical,
+        (90.0 - theta_rot).abs()
     );
     assert!(
-        count as f64 >= 0.2 * band.len() as f64,
-        "localized: {count} of {} rotated particles in the best strip",
-        band.len()
+        post.count as f64 >= 0.2 * post.set as f64,
+        "localized: {} of {} sheared particles in the best strip",
+        post.count,
+        post.set
     );
     assert!(
-        count as f64 >= 1.5 * typical as f64,
-        "localized: {count} vs {typical} in a typical direction"
+        post.count as f64 >= 1.5 * post.typical as f64,
+        "localized: {} vs {} in a typical direction",
+        post.count,
+        post.typical
     );
     assert!(
-        (to_axis - coulomb).abs() <= 5.0,
-        "band at {to_axis}° to the loading axis, Mohr–Coulomb predicts {coulomb:.1}°"
+        (post.to_axis - coulomb).abs() <= 5.0,
+        "band at {}° to the loading axis, Mohr–Coulomb 45° − φ/2 = {coulomb:.1}°",
+        post.to_axis
     );
-    let _ = std::fs::remove_dir_all(&out);
+    for p in [&d_full, &d_peak] {
+        let _ = std::fs::remove_dir_all(p);
+    }
 }
