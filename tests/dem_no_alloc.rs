@@ -110,7 +110,11 @@ fn steps_without_rebuild_do_not_allocate() {
             let after = ALLOCS.load(Ordering::SeqCst);
             // the counter itself must see a tracked allocation, or the zero proves nothing
             let probe = std::hint::black_box(vec![0u8; 16]);
-            assert_eq!(ALLOCS.load(Ordering::SeqCst), after + 1, "counter saw nothing");
+            assert_eq!(
+                ALLOCS.load(Ordering::SeqCst),
+                after + 1,
+                "counter saw nothing"
+            );
             drop(probe);
             assert_eq!(sim.list_builds(), builds, "no rebuild in the window");
             assert!(sim.contacts().count() > 500);

@@ -145,7 +145,7 @@ pub struct StepBreaks {
 /// intact bond reaches the breaking rule (4.3): per bond `p(s) = a s² + b s` with
 /// `a = (ε/ε_max)²`, `b = max(|θ_i|, |θ_j|)/φ_max` at the current deformation (linear beams
 /// deform in proportion to g), so `s = 2/(b + √(b² + 4a))`; the minimum over points and bonds.
-/// Bonds in compression that the rule never breaks are skipped. `∞` when nothing is loaded.
+/// Bonds in compression that the rule cannot break are skipped ([`micro_dem::statics::Breaking::terms`]). `∞` when nothing is loaded.
 pub fn critical_scale(material: &RveMaterial, states: &[RveState]) -> f64 {
     let mut smin = f64::INFINITY;
     for (k, st) in states.iter().enumerate() {
@@ -157,13 +157,9 @@ pub fn critical_scale(material: &RveMaterial, states: &[RveState]) -> f64 {
             if st.config.broken[b] {
                 continue;
             }
-            let d = real.model.bond_deformation(b, &st.config.q);
-            if !rule.in_compression && d.eps < 0.0 {
+            let Some((a, bb)) = rule.terms(&real.model.bond_deformation(b, &st.config.q)) else {
                 continue;
-            }
-            let r = d.eps / rule.rule.eps_max;
-            let a = r * r;
-            let bb = d.theta_i.abs().max(d.theta_j.abs()) / rule.rule.phi_max;
+            };
             let den = bb + (bb * bb + 4.0 * a).sqrt();
             if den > 0.0 {
                 smin = smin.min(2.0 / den);
@@ -730,7 +726,7 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             let dmg: Vec<f64> = s.committed.iter().map(|x| x.out.damage).collect();
             let xs: Vec<[f64; 2]> = s.committed.iter().map(|x| x.out.x).collect();
             let area = gauss_areas(&model);
-            let band = macro_fem::problems::measure_band(&xs, &dmg, &dmg, &area, 0.5).width;
+            let band = macro_fem::problems::measure_band(&xs, &dmg, &dmg, &area, 0.5);
             let max_damage = dmg.iter().copied().fold(0.0, f64::max);
             let damaged = dmg.iter().filter(|d| **d > 0.0).count();
             let last = *curve.y.last().unwrap_or(&0.0);
@@ -743,7 +739,9 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                     if peak > 0.0 { last / peak } else { 0.0 },
                 ),
                 ("max_damage", max_damage),
-                ("band_width", band),
+                ("band_width", band.width),
+                // the band line's angle to the loading (y) axis, in [0°, 90°]
+                ("band_angle_to_axis_deg", 90.0 - band.angle_deg.abs()),
                 ("damaged_gauss_points", damaged as f64),
                 ("broken_bonds", broken as f64),
                 ("dr_fallbacks", fallbacks as f64),

@@ -85,7 +85,11 @@ fn overlap_and_law_do_not_allocate() {
     let after = allocs_on_this_thread();
     // the counter itself must work, or the zero below proves nothing
     let probe = std::hint::black_box(vec![acc; 3]);
-    assert_eq!(allocs_on_this_thread(), after + 1, "the counting allocator saw no allocation");
+    assert_eq!(
+        allocs_on_this_thread(),
+        after + 1,
+        "the counting allocator saw no allocation"
+    );
     drop(probe);
     assert!(acc.is_finite());
     assert_eq!(

@@ -26,7 +26,9 @@
 //! eps_max = 0.03                  # breaking rule (4.3)
 //! phi_max_deg = 3.0
 //! breakable = true
-//! break_in_compression = false   # true: (4.3) without its ε ≥ 0 condition (an extension)
+//! compression = "never"          # beams in compression (ε < 0): "never" break (the seed's
+//!                                 # ε ≥ 0 of (4.3)), break by "bending" only (max|θ|/φ_max > 1),
+//!                                 # or "full" ((4.3) without ε ≥ 0); the last two are extensions
 //! [rve.contact]
 //! E_p = 100.0                     # kN/cm²; 0 switches contacts off
 //! [rve.newton]
@@ -44,7 +46,9 @@
 use super::{RunSection, Validate, Validator};
 use crate::rve::{Boundary, Cohesion, Order, RveSpec, SolverKind, SolverSpec};
 use micro_dem::bond::beam::{BeamMaterial, BreakingRule};
-use micro_dem::statics::{BondKinematics, Breaking, NewtonOptions, RelaxOptions};
+use micro_dem::statics::{
+    BondKinematics, Breaking, CompressionBreaking, NewtonOptions, RelaxOptions,
+};
 use serde::Deserialize;
 
 /// A `kind = "rve"` scene.
@@ -117,8 +121,12 @@ pub struct BeamSection {
     pub phi_max_deg: f64,
     #[serde(default = "yes")]
     pub breakable: bool,
-    #[serde(default)]
-    pub break_in_compression: bool,
+    #[serde(default = "never")]
+    pub compression: String,
+}
+
+fn never() -> String {
+    "never".into()
 }
 
 /// `[rve.contact]`.
@@ -304,6 +312,14 @@ impl RveSection {
                 v.positive("rve.beam.shear_correction", b.shear_correction);
                 v.positive("rve.beam.eps_max", b.eps_max);
                 v.positive("rve.beam.phi_max_deg", b.phi_max_deg);
+                v.check(
+                    ["never", "bending", "full"].contains(&b.compression.as_str()),
+                    "rve.beam.compression",
+                    format!(
+                        "must be \"never\", \"bending\" or \"full\" (got \"{}\")",
+                        b.compression
+                    ),
+                );
             }
             (None, "beam") => v.fail("rve.beam", "cohesion = \"beam\" needs a [rve.beam] table"),
             (Some(_), _) => v.fail("rve.beam", "only used with cohesion = \"beam\""),
@@ -349,7 +365,11 @@ impl RveSection {
                 },
                 breaking: b.breakable.then(|| Breaking {
                     rule: BreakingRule::from_degrees(b.eps_max, b.phi_max_deg),
-                    in_compression: b.break_in_compression,
+                    compression: match b.compression.as_str() {
+                        "bending" => CompressionBreaking::Bending,
+                        "full" => CompressionBreaking::Full,
+                        _ => CompressionBreaking::Never,
+                    },
                 }),
             },
             _ => Cohesion::None,

@@ -28,7 +28,8 @@ pub mod relax;
 
 pub use model::{AssemblyStats, ContactCandidate};
 pub use model::{
-    BondKinematics, Breaking, ElementKind, ModelError, Sink, StaticBond, StaticModel, StaticsParams,
+    BondKinematics, Breaking, CompressionBreaking, ElementKind, ModelError, Sink, StaticBond,
+    StaticModel, StaticsParams,
 };
 pub use newton::{
     BreakEvent, Condensed, Constraint, EquilibriumReport, NewtonOptions, Prescribed, StaticsError,

@@ -38,15 +38,27 @@ use crate::contact::law::{Body, ContactLaw};
 use crate::geometry::{MAX_VERTICES, Polygon, Vec2, overlap};
 use nalgebra::{Matrix6, SMatrix};
 
-/// The breaking rule (4.3) of the beams: `p = (ε/ε_max)² + max(|θ_i|, |θ_j|)/φ_max > 1` and —
-/// as the seed has it (sect. 4.4: "a breaking situation is attained solely in the case of
-/// elongation") — `ε ≥ 0`. With `in_compression` the elongation condition is dropped: a beam
-/// bent beyond the limit breaks in compression too (an extension, off by default; module docs
-/// of `coupling::rve` say when it matters).
+/// Which beams in compression (`ε < 0`) the breaking rule may break.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CompressionBreaking {
+    /// The seed's rule: "a breaking situation is attained solely in the case of elongation"
+    /// (sect. 4.4), `ε ≥ 0`.
+    #[default]
+    Never,
+    /// Compressed beams break by bending only: `p = max(|θ_i|, |θ_j|)/φ_max` (an extension;
+    /// the contact across the shortened bond takes the compression, the rotation criterion
+    /// still holds).
+    Bending,
+    /// (4.3) without its `ε ≥ 0` condition: shortening counts like elongation (an extension).
+    Full,
+}
+
+/// The breaking rule (4.3) of the beams, `p = (ε/ε_max)² + max(|θ_i|, |θ_j|)/φ_max > 1`, with
+/// the treatment of beams in compression chosen by `compression`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Breaking {
     pub rule: BreakingRule,
-    pub in_compression: bool,
+    pub compression: CompressionBreaking,
 }
 
 impl Breaking {
@@ -54,17 +66,42 @@ impl Breaking {
     pub fn seed_rule(rule: BreakingRule) -> Self {
         Breaking {
             rule,
-            in_compression: false,
+            compression: CompressionBreaking::Never,
         }
     }
 
-    /// Evaluates the rule for the deformation `d`.
+    /// The two terms `(a, b)` of `p = a + b` that count for `d` — `a = (ε/ε_max)²` (zero for a
+    /// compressed beam that breaks by bending only), `b = max(|θ_i|, |θ_j|)/φ_max` — or `None`
+    /// when the rule cannot break this beam in its present state. Both terms scale with the
+    /// deformation as `a s²` and `b s`, which the event-driven path uses to find the load at
+    /// which the beam becomes critical.
+    #[inline]
+    pub fn terms(&self, d: &BeamDeformation) -> Option<(f64, f64)> {
+        let r = d.eps / self.rule.eps_max;
+        let b = d.theta_i.abs().max(d.theta_j.abs()) / self.rule.phi_max;
+        if d.eps >= 0.0 {
+            return Some((r * r, b));
+        }
+        match self.compression {
+            CompressionBreaking::Never => None,
+            CompressionBreaking::Bending => Some((0.0, b)),
+            CompressionBreaking::Full => Some((r * r, b)),
+        }
+    }
+
+    /// Evaluates the rule for the deformation `d` (`p` of (4.3) itself for a beam the rule
+    /// cannot break).
     #[inline]
     pub fn check(&self, d: &BeamDeformation) -> BreakCheck {
-        let c = self.rule.check(d);
-        BreakCheck {
-            p: c.p,
-            broken: c.p > 1.0 && (self.in_compression || d.eps >= 0.0),
+        match self.terms(d) {
+            Some((a, b)) => BreakCheck {
+                p: a + b,
+                broken: a + b > 1.0,
+            },
+            None => BreakCheck {
+                p: self.rule.check(d).p,
+                broken: false,
+            },
         }
     }
 
@@ -75,7 +112,7 @@ impl Breaking {
                 eps_max: self.rule.eps_max * f,
                 phi_max: self.rule.phi_max * f,
             },
-            in_compression: self.in_compression,
+            compression: self.compression,
         }
     }
 }
