@@ -8,10 +8,12 @@
 //! cargo bench -p macro_fem --bench hole -- --element Q9/Q4 /abs/m1.msh /abs/m2.msh
 //! ```
 //!
-//! Timed: `macro_fem::problems::solve_linear` from the model build (DOF numbering, sparsity
-//! pattern, Jacobian checks), rigid-mode check, symbolic + numeric factorization, assembly and
-//! the solve; not the mesh generation or reading. Material: E = 2600, ν = 0.3, N = 0.5,
-//! a/l_b = 1.063, a = 0.216, T = 1 (closed-form SCF 2.554820).
+//! Timed: `Solution::solve_s` of `macro_fem::problems::solve_linear`, from the sparsity
+//! pattern on (pattern and scatter maps, ordering and symbolic Cholesky, assembly with the
+//! rigid-mode check, numeric factorization, solve, residual check); not the mesh generation or
+//! reading and not the model build (DOF numbering, Jacobian checks, Dirichlet data).
+//! Material: E = 2600, ν = 0.3, N = 0.5, a/l_b = 1.063, a = 0.216, T = 1 (closed-form SCF
+//! 2.554820).
 
 use macro_fem::analytic;
 use macro_fem::element::ElementType;

@@ -44,10 +44,11 @@ fn main() {
     for _ in 0..repeat.max(1) {
         let sol = problem.solve(mesh.clone(), etype).expect("solve");
         println!(
-            "dofs {} solve_s {:.4} scf {:.9}",
+            "dofs {} solve_s {:.4} scf {:.9} stages {:?}",
             sol.dofs,
             sol.solve_s,
-            sol.scalar("scf").unwrap_or(f64::NAN)
+            sol.scalar("scf").unwrap_or(f64::NAN),
+            sol.stages
         );
     }
 }

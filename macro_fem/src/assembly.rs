@@ -346,6 +346,15 @@ pub struct Model {
     pub mesh: Mesh,
 }
 
+/// Wall times of the stages of [`Model::new_timed`] (s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ModelTimes {
+    /// Cell checks, DOF numbering, Dirichlet data and reference loads.
+    pub build_s: f64,
+    /// The sparsity pattern of K_ff and the element scatter maps.
+    pub pattern_s: f64,
+}
+
 /// CSC pattern of K_ff and the element scatter maps.
 #[derive(Debug, Clone)]
 pub struct Pattern {
@@ -379,6 +388,19 @@ impl Model {
         formulation: Formulation,
         bc: &BoundaryConditions,
     ) -> Result<Self, FemError> {
+        Self::new_timed(mesh, etype, formulation, bc).map(|(m, _)| m)
+    }
+
+    /// [`Self::new`] with the wall times of its two stages: the model proper (cell checks,
+    /// DOF numbering, Dirichlet data, reference loads) and the sparsity pattern with the
+    /// element scatter maps.
+    pub fn new_timed(
+        mesh: Mesh,
+        etype: ElementType,
+        formulation: Formulation,
+        bc: &BoundaryConditions,
+    ) -> Result<(Self, ModelTimes), FemError> {
+        let t0 = std::time::Instant::now();
         match (formulation, etype.is_gradient()) {
             (Formulation::Gradient, false) => {
                 return Err(FemError::Input(format!(
@@ -715,8 +737,13 @@ impl Model {
         };
         model.f_ref = model.reference_loads(&bc.loads)?;
         model.f_fixed = model.reference_loads(&bc.constant_loads)?;
+        let t1 = std::time::Instant::now();
         model.pattern = model.build_pattern();
-        Ok(model)
+        let times = ModelTimes {
+            build_s: (t1 - t0).as_secs_f64(),
+            pattern_s: t1.elapsed().as_secs_f64(),
+        };
+        Ok((model, times))
     }
 
     /// Number of quadrature points per element.

@@ -11,7 +11,7 @@ use crate::material::{
     Formulation, LinearElastic, LinearMicropolar, Material, MicropolarConstants,
 };
 use crate::post;
-use crate::solve::{Solver, SolverOptions};
+use crate::solve::{FillOrdering, Solver, SolverOptions};
 use meshes::Mesh;
 use std::sync::Arc;
 
@@ -47,8 +47,41 @@ pub struct Solution {
     pub energy: f64,
     /// Problem scalars (`scf`, `g_app`, ...).
     pub scalars: Vec<(String, f64)>,
-    /// Wall times of assembly + factorization + solve (s).
+    /// Wall time of the timed scope (s): [`StageTimes::timed`].
     pub solve_s: f64,
+    /// Wall times of the stages.
+    pub stages: StageTimes,
+    /// Entries and flops of the Cholesky factor (None for LU).
+    pub factor: Option<crate::solve::ordering::FactorStats>,
+}
+
+/// Wall times of the stages of [`solve_linear`] (s). The timed scope, the counterpart of a
+/// FEniCSx run's assembly + solve timers (whose DOF map, boundary-condition set-up and form
+/// creation come before them), is everything from the sparsity pattern on; the model build
+/// before it is timed apart.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimes {
+    /// Model build: cell Jacobian checks, DOF numbering, Dirichlet data, reference loads.
+    pub model_s: f64,
+    /// Sparsity pattern of K_ff and the element scatter maps.
+    pub pattern_s: f64,
+    /// Fill-reducing ordering and symbolic Cholesky.
+    pub analysis_s: f64,
+    /// Numeric factorization.
+    pub factor_s: f64,
+    /// Triangular solves.
+    pub solve_s: f64,
+    /// The rest of the timed scope: the assembly of K_ff and f (with the rigid-mode energies
+    /// and the stiffness check of the unloaded state), the residual assembly that confirms
+    /// convergence, and the vector work of the step.
+    pub assembly_s: f64,
+}
+
+impl StageTimes {
+    /// The timed scope: pattern + analysis + assembly + factorization + solve.
+    pub fn timed(&self) -> f64 {
+        self.pattern_s + self.analysis_s + self.assembly_s + self.factor_s + self.solve_s
+    }
 }
 
 impl Solution {
@@ -76,6 +109,8 @@ fn collect<M: Material>(s: &Solver<'_, M>, m: &Model) -> Solution {
         energy: s.energy,
         scalars: Vec::new(),
         solve_s: 0.0,
+        stages: StageTimes::default(),
+        factor: s.lin.stats,
     }
 }
 
@@ -87,14 +122,37 @@ pub fn solve_linear<M: Material>(
     bc: &BoundaryConditions,
     post: impl FnOnce(&Solver<'_, M>, &Model) -> Vec<(String, f64)>,
 ) -> Result<Solution, FemError> {
+    solve_linear_with(mesh, element, material, bc, FillOrdering::default(), post)
+}
+
+/// [`solve_linear`] with the fill-reducing `ordering` of the Cholesky factorization; the
+/// stage times in [`Solution::stages`], the timed scope in [`Solution::solve_s`].
+pub fn solve_linear_with<M: Material>(
+    mesh: Mesh,
+    element: ElementType,
+    material: &M,
+    bc: &BoundaryConditions,
+    ordering: FillOrdering,
+    post: impl FnOnce(&Solver<'_, M>, &Model) -> Vec<(String, f64)>,
+) -> Result<Solution, FemError> {
+    let (model, mt) = Model::new_timed(mesh, element, material.formulation(), bc)?;
     let t0 = std::time::Instant::now();
-    let model = Model::new(mesh, element, material.formulation(), bc)?;
-    let mut s = Solver::new(&model, material, SolverOptions::default())?;
+    let mut s = Solver::with_ordering(&model, material, SolverOptions::default(), ordering)?;
     s.solve_to(1.0, 1, |_, _| {})?;
     let dt = t0.elapsed().as_secs_f64();
+    let lin = &s.lin;
+    let stages = StageTimes {
+        model_s: mt.build_s,
+        pattern_s: mt.pattern_s,
+        analysis_s: lin.analysis_s,
+        factor_s: lin.factor_s,
+        solve_s: lin.solve_s,
+        assembly_s: dt - lin.analysis_s - lin.factor_s - lin.solve_s,
+    };
     let mut sol = collect(&s, &model);
     sol.scalars = post(&s, &model);
-    sol.solve_s = dt;
+    sol.stages = stages;
+    sol.solve_s = stages.timed();
     Ok(sol)
 }
 
@@ -165,6 +223,16 @@ impl HoleProblem {
     /// hole node nearest (0, a) / T (nodal average of the element stresses evaluated at the
     /// node), `reaction_x_right`, `reaction_x_top`, `energy`.
     pub fn solve(&self, mesh: Mesh, element: ElementType) -> Result<Solution, FemError> {
+        self.solve_with(mesh, element, FillOrdering::default())
+    }
+
+    /// [`Self::solve`] with the fill-reducing `ordering` of the Cholesky factorization.
+    pub fn solve_with(
+        &self,
+        mesh: Mesh,
+        element: ElementType,
+        ordering: FillOrdering,
+    ) -> Result<Solution, FemError> {
         let (a, t) = (self.a, self.t);
         let post = |s: &dyn Fn(usize) -> Option<f64>, m: &Model| {
             let hole = m
@@ -189,14 +257,14 @@ impl HoleProblem {
         if element.phi.is_none() {
             let mat = LinearElastic::new(self.material.e, self.material.nu);
             let bc = self.bc(Formulation::Classical);
-            solve_linear(mesh, element, &mat, &bc, |s, m| {
+            solve_linear_with(mesh, element, &mat, &bc, ordering, |s, m| {
                 post(&|n| post::stress_at_node(s, n).map(|x| x.0[0][0]), m)
             })
             .map(finish)
         } else {
             let mat = LinearMicropolar::new(self.material.constants());
             let bc = self.bc(Formulation::Micropolar);
-            solve_linear(mesh, element, &mat, &bc, |s, m| {
+            solve_linear_with(mesh, element, &mat, &bc, ordering, |s, m| {
                 post(&|n| post::stress_at_node(s, n).map(|x| x.0[0][0]), m)
             })
             .map(finish)

@@ -4,16 +4,26 @@
     fem_vs_dolfinx.py dolfinx ELEMENT VARIANT REPEAT MESH...   -> one JSON line per mesh
     fem_vs_dolfinx.py report FEDEM.jsonl DOLFINX.jsonl OUT_PREFIX
 
-dolfinx timing: for each mesh the problem is solved once untimed (JIT compilation of the
-forms, FFCx cache warm-up), then REPEAT times timed; each timed run reads the mesh, builds the
-function space (DOF map) and the boundary conditions (dof location, interpolation of the exact
-far field) and creates the forms untimed, and times assembly (sparsity pattern and matrix,
-vector, lifting, BCs) + MUMPS LU (analysis/ordering, factorization) and solve. The median is
-reported.
+Timed scopes (stage for stage):
 
-fedem timing (examples/bench_hole.rs): everything from the read mesh to the solution vector,
-i.e. the same stages plus its model build (cell checks, DOF numbering, evaluation of the
-Dirichlet data), which dolfinx does outside its timers; `model_s` gives that build alone. Same problem as the references
+  stage                         dolfinx (timed)                     fedem (timed)
+  sparsity pattern              in assemble_matrix                   pattern + scatter maps
+  ordering / symbolic           MUMPS analysis (in ksp.solve)        AMD + symbolic Cholesky
+  assembly of K and f, BCs      assemble_matrix, assemble_vector,    K_ff and f (Dirichlet
+                                apply_lifting, set_bc                eliminated), with the
+                                                                     rigid-mode/stiffness checks
+  numeric factorization         MUMPS LU                             faer supernodal Cholesky
+  solve                         MUMPS solve                          triangular solves
+  convergence check             -- (residual computed after timer)   one residual assembly
+
+Not timed on either side: the mesh reading; dolfinx's function space (DOF map), boundary
+conditions (dof location, interpolation of the far field) and form creation (JIT, FFCx
+cache), and fedem's model build (`model_s`: cell Jacobian checks, DOF numbering, evaluation
+of the Dirichlet data, reference loads), reported in its own column. dolfinx runs each mesh
+once untimed first (JIT/FFCx cache warm-up), then REPEAT times timed; the median and the min
+are reported. fedem (examples/bench_hole.rs in macro_fem) times the same REPEAT way and
+reports its stages.
+Same problem as the references
 (scripts/reference/plate_hole.py): E = 2600, nu = 0.3, N = 0.5, l_b = a/1.063, T = 1;
 VARIANT "exact" (exact Cosserat far field on right/top) or "traction".
 """
@@ -86,9 +96,13 @@ def report(fedem_path, dolfinx_path, prefix):
     for line in open(dolfinx_path):
         r = json.loads(line)
         rows.setdefault((r["element"], r["mesh"]), {})["dolfinx"] = r
-    lines = ["Wall times: median (min) of the repeats, seconds; ratio = fedem / dolfinx.", "",
-             "| element | mesh | DOFs | SCF | SCF error | dolfinx | fedem 1 thread | ratio | fedem 2 threads | ratio | of which model build (1 thread) |",
+    lines = ["Wall times: median (min) of the repeats, seconds; ratio = fedem / dolfinx (median to median, min to min).", "",
+             "| element | mesh | DOFs | SCF | SCF error | dolfinx | fedem 1 thread | ratio | fedem 2 threads | ratio | fedem model build, untimed (1 thread) |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    stages = ["", "Stages (medians, seconds, 1 thread). dolfinx: assembly (pattern, matrix, vector, lifting, BCs) | MUMPS (analysis, factorization, solve). "
+              "fedem: pattern + scatter maps | ordering + symbolic | assembly (+ checks, residual) | numeric Cholesky | solve; factor entries and flops (ordering in brackets).", "",
+              "| element | mesh | dolfinx assembly | dolfinx MUMPS | fedem pattern | fedem analysis | fedem assembly | fedem factor | fedem solve | factor nnz | factor flops |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     series = {}
     for (element, mesh), r in sorted(rows.items(), key=lambda kv: (kv[0][0], kv[1]["dolfinx"]["dofs"])):
         d, f1, f2 = r["dolfinx"], r.get("fedem_1"), r.get("fedem_2")
@@ -100,13 +114,23 @@ def report(fedem_path, dolfinx_path, prefix):
         model = f"{f1['model_s']:.4f}" if "model_s" in f1 else "–"
         lines.append(f"| {element} | {os.path.basename(mesh)} | {d['dofs']} | {d['scf']:.6f} | {err:.2e} | "
                      f"{t(d)} | {t(f1)} | {q(f1)} | {t(f2)} | {q(f2)} | {model} |")
+        if "stages" in f1:
+            st = f1["stages"]
+            stages.append(f"| {element} | {os.path.basename(mesh)} | {d['assemble_s']:.4f} | {d['solve_s']:.4f} | "
+                          f"{st['pattern_s']:.4f} | {st['analysis_s']:.4f} | {st['assembly_s']:.4f} | "
+                          f"{st['factor_s']:.4f} | {st['solve_s']:.4f} | {f1['factor_nnz']} | "
+                          f"{f1['factor_flops']:.3e} ({f1.get('ordering', '?')}) |")
         s = series.setdefault(element, {"dofs": [], "err": [], "dolfinx": [], "fedem_1": [], "fedem_2": []})
         s["dofs"].append(d["dofs"])
         s["err"].append(err)
         s["dolfinx"].append(d["median_s"])
         s["fedem_1"].append(f1["median_s"])
         s["fedem_2"].append(f2["median_s"])
-    table = "\n".join(lines)
+    load = os.path.join(os.path.dirname(os.path.abspath(prefix)), "load.txt")
+    if os.path.exists(load):
+        stages += ["", "Load average (1, 5, 15 min) before each mesh:", "", "```"]
+        stages += [l.rstrip() for l in open(load)] + ["```"]
+    table = "\n".join(lines + stages)
     with open(prefix + ".md", "w") as f:
         f.write(table + "\n")
     with open(prefix + ".json", "w") as f:

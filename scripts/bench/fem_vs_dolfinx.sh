@@ -3,8 +3,9 @@
 # far field as Dirichlet data on the outer edges, so the SCF error is the discretization error):
 # the same gmsh meshes (meshes/geo/plate_hole.geo, n elements per 45° of the hole arc),
 # the same element orders (T6/T3 = P2/P1 and Q9/Q4 = Q2/Q1), in one run:
-#   - fedem: `cargo run --release --example bench_hole`, 1 and 2 rayon threads;
-#   - dolfinx: scripts/bench/fem_vs_dolfinx.py (one process; JIT warm-up run excluded);
+#   - fedem: `cargo run --release -p macro_fem --example bench_hole`, 1 and 2 rayon threads;
+#   - dolfinx: scripts/bench/fem_vs_dolfinx.py (one process per mesh; JIT warm-up run excluded),
+#     run mesh by mesh back to back with fedem, the load average logged (load.txt);
 #   - table (Markdown), series (JSON) and plot (PNG) of wall time against DOFs and against the
 #     SCF error (the two codes solve the same discrete problem: their SCFs agree to 1e-8,
 #     checked).
@@ -19,10 +20,11 @@ REPEAT="${3:-3}"
 PY=/usr/bin/python3
 mkdir -p "$OUT"
 "$PY" -c "import dolfinx" 2>/dev/null || { echo "dolfinx is not importable on $PY: run scripts/install_fenicsx.sh"; exit 1; }
-(cd "$ROOT" && cargo build --release --example bench_hole)
+(cd "$ROOT" && cargo build --release -p macro_fem --example bench_hole)
 BIN="$ROOT/target/release/examples/bench_hole"
 : > "$OUT/fedem.jsonl"
 : > "$OUT/dolfinx.jsonl"
+: > "$OUT/load.txt"
 for spec in "T6/T3 0" "Q9/Q4 1"; do
   set -- $spec
   el=$1; quads=$2
@@ -32,11 +34,17 @@ for spec in "T6/T3 0" "Q9/Q4 1"; do
     gmsh -2 -v 0 "$ROOT/meshes/geo/plate_hole.geo" -setnumber n "$n" -setnumber quads "$quads" -format msh41 -bin -o "$m"
     meshes+=("$m")
   done
-  echo "== $el: dolfinx"
-  "$PY" "$ROOT/scripts/bench/fem_vs_dolfinx.py" dolfinx "$el" exact "$REPEAT" "${meshes[@]}" | tee -a "$OUT/dolfinx.jsonl"
-  for t in 1 2; do
-    echo "== $el: fedem, $t thread(s)"
-    RAYON_NUM_THREADS=$t "$BIN" --element "$el" --loading exact --repeat "$REPEAT" "${meshes[@]}" | tee -a "$OUT/fedem.jsonl"
+  # Mesh by mesh, dolfinx and fedem back to back, so that a change of the machine's load
+  # during the run affects both sides of a ratio alike; the load average is logged.
+  for m in "${meshes[@]}"; do
+    echo "$(date -u +%H:%M:%S) $el $(basename "$m") load $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$OUT/load.txt"
+    echo "== $el $(basename "$m"): dolfinx"
+    "$PY" "$ROOT/scripts/bench/fem_vs_dolfinx.py" dolfinx "$el" exact "$REPEAT" "$m" | tee -a "$OUT/dolfinx.jsonl"
+    for t in 1 2; do
+      echo "== $el $(basename "$m"): fedem, $t thread(s)"
+      RAYON_NUM_THREADS=$t "$BIN" --element "$el" --loading exact --repeat "$REPEAT" "$m" | tee -a "$OUT/fedem.jsonl"
+    done
   done
 done
+echo "$(date -u +%H:%M:%S) end load $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$OUT/load.txt"
 "$PY" "$ROOT/scripts/bench/fem_vs_dolfinx.py" report "$OUT/fedem.jsonl" "$OUT/dolfinx.jsonl" "$OUT/fem_vs_dolfinx"

@@ -2,6 +2,9 @@
 //! pivoting otherwise. The symbolic analysis (ordering, elimination tree, supernodes) is done
 //! once per pattern; each Newton iteration refactorizes numerically into the same storage.
 //!
+//! The Cholesky fill-reducing ordering is chosen by [`Ordering`] (AMD, or nested dissection
+//! of the node graph, [`super::ordering`]).
+//!
 //! faer runs sequentially here (`Par::Seq`): its parallel kernels are not guaranteed to
 //! round identically on different thread counts, and the element loop already uses the cores.
 
@@ -10,6 +13,8 @@ use faer::sparse::linalg::cholesky::{self, LltRef, SymbolicCholesky};
 use faer::sparse::linalg::lu::{self, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
+
+use super::ordering::{BlockGraph, FactorStats};
 
 /// A failed factorization.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -27,49 +32,88 @@ enum Kind {
     },
 }
 
+/// The fill-reducing ordering of a Cholesky factorization.
+#[derive(Debug, Clone, Copy)]
+pub enum Ordering<'a> {
+    /// faer's approximate minimum degree ordering of the unknowns' graph.
+    Amd,
+    /// AMD on the block graph (`block[i]` in 0..n_blocks, e.g. the node of a nodal DOF; the
+    /// quotient graph whose vertices are the blocks), each block's unknowns kept together in
+    /// their order. The DOFs of one node share their sparsity, so this is the ordering AMD
+    /// finds on the DOF graph up to ties, computed on a graph with (DOFs per node)² fewer
+    /// edges.
+    BlockAmd { block: &'a [usize] },
+    /// Geometric nested dissection of the block graph ([`super::ordering`]) with block
+    /// coordinates `x` (the node position of a nodal block), leaves of at most `leaf`
+    /// blocks ordered by AMD: less fill and fewer flops than AMD on 2D meshes.
+    BlockNestedDissection {
+        block: &'a [usize],
+        x: &'a [[f64; 2]],
+        leaf: usize,
+    },
+}
+
+/// Leaf size of the nested dissection (blocks). Measured on the Q9/Q4 plate-with-hole mesh
+/// n = 64 (98 688 nodes): leaves of 64 nodes give 7.6e9 factor flops (AMD: 10.5e9) but a
+/// factor with as many entries as AMD's and an ordering that costs more than it saves;
+/// leaves of 2048 give 7.9e9 flops and 3 % fewer entries than AMD at a third of the cost.
+/// On the T6/T3 mesh of the same n it gives 11 % more entries and 7 % more flops than AMD.
+pub const ND_LEAF: usize = 2048;
+
 /// A reusable sparse factorization of one pattern.
 pub struct LinearSolver {
     n: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    /// Entries of the analysed pattern (the pattern itself is the caller's).
+    nnz: usize,
     kind: Kind,
     buffer: MemBuffer,
     factored: bool,
     /// Number of numeric factorizations done.
     pub factorizations: usize,
+    /// Entries and flops of the Cholesky factor (None for LU).
+    pub stats: Option<FactorStats>,
+    /// Wall time of the symbolic analysis (ordering, elimination tree, supernodes), of all
+    /// numeric factorizations and of all solves (s).
+    pub analysis_s: f64,
+    pub factor_s: f64,
+    pub solve_s: f64,
 }
 
 impl LinearSolver {
     /// Symbolic analysis of the CSC pattern (both triangles stored); `symmetric` selects
-    /// Cholesky (reading the lower triangle) over LU.
+    /// Cholesky (reading the lower triangle, AMD ordering) over LU.
     pub fn new(
         n: usize,
         col_ptr: &[usize],
         row_idx: &[usize],
         symmetric: bool,
     ) -> Result<Self, FactorError> {
-        Self::with_blocks(n, col_ptr, row_idx, symmetric, None)
+        Self::with_ordering(n, col_ptr, row_idx, symmetric, Ordering::Amd)
     }
 
-    /// [`Self::new`] with the unknowns grouped into blocks (`block[i]` in 0..n_blocks, e.g.
-    /// the node of a nodal DOF): the Cholesky fill-reducing ordering is then the approximate
-    /// minimum degree ordering of the block graph (the quotient graph whose vertices are the
-    /// blocks), each block's unknowns kept together in their order. The DOFs of one node share
-    /// their sparsity, so this is the ordering AMD finds on the DOF graph up to ties, computed
-    /// on a graph with (DOFs per node)² fewer edges.
-    pub fn with_blocks(
+    /// [`Self::new`] with the Cholesky fill-reducing `ordering` (LU orders by itself).
+    pub fn with_ordering(
         n: usize,
         col_ptr: &[usize],
         row_idx: &[usize],
         symmetric: bool,
-        block: Option<&[usize]>,
+        ordering: Ordering<'_>,
     ) -> Result<Self, FactorError> {
+        let t0 = std::time::Instant::now();
         let sym = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
         let fail = |e: faer::sparse::FaerError| FactorError(format!("symbolic analysis: {e:?}"));
+        let mut stats = None;
         let (kind, req) = if symmetric {
-            let perm = match block {
-                Some(b) => Some(block_amd(n, col_ptr, row_idx, b).map_err(fail)?),
-                None => None,
+            let perm = match ordering {
+                Ordering::Amd => None,
+                Ordering::BlockAmd { block } => {
+                    let g = BlockGraph::new(n, col_ptr, row_idx, block);
+                    Some(g.expand(&g.amd().map_err(fail)?))
+                }
+                Ordering::BlockNestedDissection { block, x, leaf } => {
+                    let g = BlockGraph::new(n, col_ptr, row_idx, block);
+                    Some(g.expand(&g.nested_dissection(x, leaf).map_err(fail)?))
+                }
             };
             let ordering = match &perm {
                 Some((fwd, inv)) => cholesky::SymmetricOrdering::Custom(
@@ -84,6 +128,7 @@ impl LinearSolver {
                 Default::default(),
             )
             .map_err(fail)?;
+            stats = Some(FactorStats::of(&s));
             let req = s
                 .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
                 .or(s.solve_in_place_scratch::<f64>(1, Par::Seq));
@@ -110,12 +155,15 @@ impl LinearSolver {
         };
         Ok(LinearSolver {
             n,
-            col_ptr: col_ptr.to_vec(),
-            row_idx: row_idx.to_vec(),
+            nnz: row_idx.len(),
             kind,
             buffer: MemBuffer::new(req),
             factored: false,
             factorizations: 0,
+            stats,
+            analysis_s: t0.elapsed().as_secs_f64(),
+            factor_s: 0.0,
+            solve_s: 0.0,
         })
     }
 
@@ -124,19 +172,24 @@ impl LinearSolver {
         matches!(self.kind, Kind::Llt { .. })
     }
 
-    /// Numeric factorization of the matrix with `values` in the analysed pattern.
-    pub fn factorize(&mut self, values: &[f64]) -> Result<(), FactorError> {
+    /// Numeric factorization of the matrix with `values` in the analysed pattern
+    /// (`col_ptr`, `row_idx`: the pattern given to the analysis, not copied by it).
+    pub fn factorize(
+        &mut self,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        values: &[f64],
+    ) -> Result<(), FactorError> {
+        let t0 = std::time::Instant::now();
         self.factored = false;
+        assert!(
+            col_ptr.len() == self.n + 1 && row_idx.len() == self.nnz && values.len() == self.nnz,
+            "factorize: not the analysed pattern"
+        );
         if values.iter().any(|v| !v.is_finite()) {
             return Err(FactorError("the tangent holds non-finite entries".into()));
         }
-        let sym = SymbolicSparseColMatRef::new_checked(
-            self.n,
-            self.n,
-            &self.col_ptr,
-            None,
-            &self.row_idx,
-        );
+        let sym = SymbolicSparseColMatRef::new_checked(self.n, self.n, col_ptr, None, row_idx);
         let a = SparseColMatRef::new(sym, values);
         let stack = MemStack::new(&mut self.buffer);
         match &mut self.kind {
@@ -167,12 +220,14 @@ impl LinearSolver {
         }
         self.factored = true;
         self.factorizations += 1;
+        self.factor_s += t0.elapsed().as_secs_f64();
         Ok(())
     }
 
     /// Solves A x = rhs in place (after [`Self::factorize`]).
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         assert!(self.factored, "solve before factorization");
+        let t0 = std::time::Instant::now();
         let stack = MemStack::new(&mut self.buffer);
         let x = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
         match &self.kind {
@@ -182,75 +237,8 @@ impl LinearSolver {
             Kind::Lu { symbolic, numeric } => LuRef::new_unchecked(symbolic, numeric)
                 .solve_in_place_with_conj(Conj::No, x, Par::Seq, stack),
         }
+        self.solve_s += t0.elapsed().as_secs_f64();
     }
-}
-
-/// The permutation (forward: new position → unknown, and its inverse) that orders the
-/// blocks of a symmetric CSC pattern by AMD on the block graph and keeps each block's
-/// unknowns contiguous in increasing order.
-fn block_amd(
-    n: usize,
-    col_ptr: &[usize],
-    row_idx: &[usize],
-    block: &[usize],
-) -> Result<(Vec<usize>, Vec<usize>), faer::sparse::FaerError> {
-    assert_eq!(block.len(), n, "one block per unknown");
-    let nb = block.iter().map(|&b| b + 1).max().unwrap_or(0);
-    // Unknowns of each block (counting sort keeps them in increasing order).
-    let mut start = vec![0usize; nb + 1];
-    for &b in block {
-        start[b + 1] += 1;
-    }
-    for b in 0..nb {
-        start[b + 1] += start[b];
-    }
-    let mut members = vec![0usize; n];
-    let mut next = start.clone();
-    for (i, &b) in block.iter().enumerate() {
-        members[next[b]] = i;
-        next[b] += 1;
-    }
-    // Block pattern: the union of the patterns of a block's columns, mapped to blocks.
-    let mut mark = vec![usize::MAX; nb];
-    let mut bptr = Vec::with_capacity(nb + 1);
-    let mut bidx = Vec::with_capacity(row_idx.len() / 4 + nb);
-    bptr.push(0);
-    for b in 0..nb {
-        let first = bidx.len();
-        for &j in &members[start[b]..start[b + 1]] {
-            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
-                let bi = block[i];
-                if mark[bi] != b {
-                    mark[bi] = b;
-                    bidx.push(bi);
-                }
-            }
-        }
-        bidx[first..].sort_unstable();
-        bptr.push(bidx.len());
-    }
-    let bsym = SymbolicSparseColMatRef::new_checked(nb, nb, &bptr, None, &bidx);
-    let (mut bperm, mut binv) = (vec![0usize; nb], vec![0usize; nb]);
-    let mut mem = MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<usize>(
-        nb,
-        bidx.len(),
-    ));
-    faer::sparse::linalg::amd::order(
-        &mut bperm,
-        &mut binv,
-        bsym,
-        Default::default(),
-        MemStack::new(&mut mem),
-    )?;
-    let mut fwd = Vec::with_capacity(n);
-    for &b in &bperm {
-        fwd.extend_from_slice(&members[start[b]..start[b + 1]]);
-    }
-    let mut inv = vec![0usize; n];
-    for (k, &i) in fwd.iter().enumerate() {
-        inv[i] = k;
-    }
-    Ok((fwd, inv))
 }
 
 /// y = A x for a CSC matrix (pattern + values).
@@ -287,7 +275,7 @@ mod tests {
             let mut s = LinearSolver::new(n, &col_ptr, &row_idx, sym).unwrap();
             for scale in [1.0, 3.0] {
                 let v: Vec<f64> = vals.iter().map(|x| x * scale).collect();
-                s.factorize(&v).unwrap();
+                s.factorize(&col_ptr, &row_idx, &v).unwrap();
                 let mut x = b.clone();
                 s.solve_in_place(&mut x);
                 let mut r = vec![0.0; n];
@@ -300,18 +288,28 @@ mod tests {
         }
         // Blocks of two unknowns: the block ordering solves the same system.
         let block: Vec<usize> = (0..n).map(|i| i / 2).collect();
-        let mut s = LinearSolver::with_blocks(n, &col_ptr, &row_idx, true, Some(&block)).unwrap();
-        s.factorize(&vals).unwrap();
-        let mut x = b.clone();
-        s.solve_in_place(&mut x);
-        let mut r = vec![0.0; n];
-        csc_matvec(&col_ptr, &row_idx, &vals, &x, &mut r);
-        for i in 0..n {
-            assert!((r[i] - b[i]).abs() < 1e-12);
+        let x1: Vec<[f64; 2]> = (0..n / 2).map(|b| [b as f64, 0.0]).collect();
+        for ordering in [
+            Ordering::BlockAmd { block: &block },
+            Ordering::BlockNestedDissection {
+                block: &block,
+                x: &x1,
+                leaf: 8,
+            },
+        ] {
+            let mut s = LinearSolver::with_ordering(n, &col_ptr, &row_idx, true, ordering).unwrap();
+            s.factorize(&col_ptr, &row_idx, &vals).unwrap();
+            let mut x = b.clone();
+            s.solve_in_place(&mut x);
+            let mut r = vec![0.0; n];
+            csc_matvec(&col_ptr, &row_idx, &vals, &x, &mut r);
+            for i in 0..n {
+                assert!((r[i] - b[i]).abs() < 1e-12);
+            }
         }
         // Indefinite → Cholesky refuses.
         let mut s = LinearSolver::new(n, &col_ptr, &row_idx, true).unwrap();
         let v: Vec<f64> = vals.iter().map(|x| -x).collect();
-        assert!(s.factorize(&v).is_err());
+        assert!(s.factorize(&col_ptr, &row_idx, &v).is_err());
     }
 }

@@ -9,11 +9,12 @@
 pub mod arclength;
 pub mod linear;
 pub mod newton;
+pub mod ordering;
 
 use crate::assembly::{self, Assembled, GaussFailure, Model};
 use crate::error::FemError;
 use crate::material::{GaussPointId, Material};
-use linear::LinearSolver;
+use linear::{LinearSolver, Ordering};
 use nalgebra::DMatrix;
 
 /// Convergence and step control.
@@ -31,6 +32,21 @@ pub struct SolverOptions {
     pub max_steps: usize,
     /// Increments of the preload phase that applies the constant (not λ-scaled) conditions.
     pub preload_steps: usize,
+}
+
+/// Fill-reducing ordering of the node graph for the Cholesky factorization.
+///
+/// AMD is the default: on the plate-with-hole meshes (n = 64, 1 thread) the nested dissection
+/// gives 25 % fewer factor flops for Q9/Q4 but no faster numeric factorization (its large
+/// separator fronts run no faster in faer's supernodal kernel than AMD's smaller ones), 7 %
+/// more flops for T6/T3, and costs more to compute (`ordering::BlockGraph::nested_dissection`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FillOrdering {
+    /// Approximate minimum degree on the node graph.
+    #[default]
+    Amd,
+    /// Geometric nested dissection of the node graph, AMD on its leaves.
+    NestedDissection,
 }
 
 impl Default for SolverOptions {
@@ -152,6 +168,16 @@ impl<'a, M: Material> Solver<'a, M> {
         material: &'a M,
         options: SolverOptions,
     ) -> Result<Self, FemError> {
+        Self::with_ordering(model, material, options, FillOrdering::default())
+    }
+
+    /// [`Self::new`] with the fill-reducing `ordering` of the Cholesky factorization.
+    pub fn with_ordering(
+        model: &'a Model,
+        material: &'a M,
+        options: SolverOptions,
+        ordering: FillOrdering,
+    ) -> Result<Self, FemError> {
         if material.formulation() != model.formulation {
             return Err(FemError::Input(format!(
                 "the material is {:?} but the model was built for {:?}",
@@ -195,13 +221,38 @@ impl<'a, M: Material> Solver<'a, M> {
             }
             *b = id[*b];
         }
-        let lin = LinearSolver::with_blocks(
+        // Block coordinates for the nested dissection: the node, or the element centroid.
+        let mut bx = vec![[0.0; 2]; nb];
+        for (d, f) in model.free.iter().enumerate() {
+            if let Some(i) = f {
+                bx[block[*i]] = match model.dofs.owner[d] {
+                    assembly::DofOwner::Node { node, .. } => model.nodes[node],
+                    assembly::DofOwner::Element { element, .. } => {
+                        let e = &model.elements[element].nodes;
+                        let mut c = [0.0; 2];
+                        for &n in e {
+                            c[0] += model.nodes[n][0] / e.len() as f64;
+                            c[1] += model.nodes[n][1] / e.len() as f64;
+                        }
+                        c
+                    }
+                };
+            }
+        }
+        let lin = LinearSolver::with_ordering(
             model.n_free,
             &model.pattern.col_ptr,
             &model.pattern.row_idx,
             // A multiplier field makes the system indefinite: LU with pivoting.
             material.symmetric_tangent() && !model.is_saddle_point(),
-            Some(&block),
+            match ordering {
+                FillOrdering::Amd => Ordering::BlockAmd { block: &block },
+                FillOrdering::NestedDissection => Ordering::BlockNestedDissection {
+                    block: &block,
+                    x: &bx,
+                    leaf: linear::ND_LEAF,
+                },
+            },
         )
         .map_err(|e| FemError::Input(e.0))?;
         let mut s = Solver {
@@ -482,8 +533,9 @@ impl<'a, M: Material> Solver<'a, M> {
         if self.factor_valid && self.material.is_linear() {
             return Ok(());
         }
+        let p = &self.model.pattern;
         self.lin
-            .factorize(&self.asm.k_values)
+            .factorize(&p.col_ptr, &p.row_idx, &self.asm.k_values)
             .map_err(|e| AttemptFailure {
                 what: e.0,
                 gp: None,
