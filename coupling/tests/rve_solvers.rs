@@ -373,3 +373,68 @@ fn avalanche_of_bond_failures_in_one_evaluation() {
     );
     assert!(err.to_string().contains("avalanche"));
 }
+
+/// The sparse LDLᵀ of the interior stiffness against the dense LU (the realization without
+/// its sparse pattern) along a loading path through bond failures (RVE_7, 30 steps of a
+/// tensile-shear direction from the committed state, breaking one event at a time): the same
+/// failure sequence, and Σ and the condensed tangent within 1e-9 relative (two exact
+/// factorizations of the same matrix differ by round-off times the condition of the interior
+/// stiffness, ~1e-12 here; 1e-9 leaves room for the damaged, softer states). And the
+/// factorization a workspace keeps: evaluating again after it is forgotten gives bitwise the
+/// same response (reuse is bitwise a refactorization).
+#[test]
+fn sparse_and_dense_factorizations_agree() {
+    let spec = beam_spec(7);
+    let sparse = Realization::build(&spec, 7).unwrap();
+    let mut dense = Realization::build(&spec, 7).unwrap();
+    assert!(sparse.pattern.is_some());
+    dense.pattern = None;
+    let rule = rule_of(&spec);
+    let (mut cs, mut cd) = (
+        Configuration::virgin(&sparse),
+        Configuration::virgin(&dense),
+    );
+    let mut events = 0;
+    for step in 1..=30 {
+        let s = 1.5e-3 * step as f64;
+        let g = micropolar_g([[s, 0.4 * s], [0.1 * s, 0.2 * s]], 0.0, [0.0, 0.0]);
+        let (rs, ns) = eval(&sparse, &spec, rule.as_ref(), &g, &cs);
+        let (rd, nd) = eval(&dense, &spec, rule.as_ref(), &g, &cd);
+        let bs: Vec<usize> = rs.events.iter().map(|e| e.bond).collect();
+        let bd: Vec<usize> = rd.events.iter().map(|e| e.bond).collect();
+        assert_eq!(bs, bd, "step {step}: failure sequences");
+        events += bs.len();
+        let all: Vec<usize> = (0..7).collect();
+        assert!(rel(&rs.sigma, &rd.sigma, &all) <= 1e-9, "step {step}: Σ");
+        let all49: Vec<usize> = (0..49).collect();
+        assert!(
+            rel(&rs.tangent, &rd.tangent, &all49) <= 1e-9,
+            "step {step}: tangent"
+        );
+        sparse.forget_factorizations();
+        let (again, _) = eval(&sparse, &spec, rule.as_ref(), &g, &cs);
+        assert_eq!(again.sigma, rs.sigma, "step {step}: cold Σ bitwise");
+        assert_eq!(
+            again.tangent, rs.tangent,
+            "step {step}: cold tangent bitwise"
+        );
+        cs = ns;
+        cd = nd;
+    }
+    assert!(events > 0, "the path reaches bond failures");
+}
+
+/// A linear elastic RVE (small-displacement beams, intact, no contact) is solved by one
+/// Newton step: the residual after it is at round-off, and the solve stops there — two
+/// residuals recorded, one iteration.
+#[test]
+fn linear_rve_converges_in_one_newton_step() {
+    let spec = beam_spec(7);
+    let mut real = Realization::build(&spec, 7).unwrap();
+    real.linear = None;
+    let g = micropolar_g([[1e-3, 3e-4], [1e-4, -2e-4]], 5e-5, [3e-5, -2e-5]);
+    let v = Configuration::virgin(&real);
+    let (r, _) = eval(&real, &spec, None, &g, &v);
+    assert!(!r.linear && r.contacts == 0);
+    assert_eq!(r.iterations, 1, "one Newton step");
+}

@@ -73,10 +73,11 @@ use micro_dem::homogenize::rve::{Assembly, Rve, RveSize};
 use micro_dem::statics::Breaking;
 use micro_dem::statics::{
     BondKinematics, BreakEvent, Constraint, EquilibriumReport, NewtonOptions, Prescribed,
-    RelaxOptions, StaticModel, StaticsError, StaticsParams, Workspace,
+    RelaxOptions, SparsePattern, StaticModel, StaticsError, StaticsParams, Workspace,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::sync::{Arc, Mutex};
 
 /// The continuum the RVE feeds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -274,6 +275,39 @@ pub struct Realization {
     pub linear: Option<LinearCache>,
     /// Candidate pairs without a bond (they may touch even in the intact RVE).
     pub loose_pairs: Vec<usize>,
+    /// The sparse symbolic analysis of the interior stiffness (affine boundaries with beams).
+    pub pattern: Option<Arc<SparsePattern>>,
+    /// Solver workspaces, one per evaluation running at a time ([`Self::workspace`]).
+    pool: Mutex<Vec<Workspace>>,
+}
+
+/// A workspace of a [`Realization`]'s pool, returned to it on drop.
+pub struct PooledWorkspace<'a> {
+    ws: Option<Workspace>,
+    pool: &'a Mutex<Vec<Workspace>>,
+}
+
+impl std::ops::Deref for PooledWorkspace<'_> {
+    type Target = Workspace;
+    fn deref(&self) -> &Workspace {
+        self.ws.as_ref().expect("held until drop")
+    }
+}
+
+impl std::ops::DerefMut for PooledWorkspace<'_> {
+    fn deref_mut(&mut self) -> &mut Workspace {
+        self.ws.as_mut().expect("held until drop")
+    }
+}
+
+impl Drop for PooledWorkspace<'_> {
+    fn drop(&mut self) {
+        if let Some(ws) = self.ws.take()
+            && let Ok(mut p) = self.pool.lock()
+        {
+            p.push(ws);
+        }
+    }
 }
 
 impl std::fmt::Debug for Realization {
@@ -440,7 +474,12 @@ impl Realization {
             contact_factor,
             linear: None,
             loose_pairs,
+            pattern: None,
+            pool: Mutex::new(Vec::new()),
         };
+        if r.constraints.is_none() && !r.model.bonds().is_empty() {
+            r.pattern = SparsePattern::new(&r.model, &r.pres).map(Arc::new);
+        }
         if spec.kinematics == BondKinematics::Linear && !r.model.bonds().is_empty() {
             r.linear = tangent::linear_cache(&r);
         }
@@ -450,6 +489,31 @@ impl Realization {
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.model.len()
+    }
+
+    /// A solver workspace from the pool (a new one if all are in use). Which one an
+    /// evaluation gets does not change its result: a workspace carries scratch and a
+    /// factorization that is reused only when it is bitwise the one the evaluation would
+    /// compute (`micro_dem::statics::newton`, module docs).
+    pub fn workspace(&self) -> PooledWorkspace<'_> {
+        let ws = self.pool.lock().ok().and_then(|mut p| p.pop());
+        let ws = ws.unwrap_or_else(|| {
+            let k = self.constraints.as_ref().map_or(0, |(c, _)| c.nrows());
+            Workspace::with_pattern(&self.model, &self.pres, k, self.pattern.clone())
+        });
+        PooledWorkspace {
+            ws: Some(ws),
+            pool: &self.pool,
+        }
+    }
+
+    /// Drops the factorizations the pooled workspaces hold (benchmarks of the cold path).
+    pub fn forget_factorizations(&self) {
+        if let Ok(mut p) = self.pool.lock() {
+            for ws in p.iter_mut() {
+                ws.forget_factorization();
+            }
+        }
     }
 
     /// The constraint right-hand side `B g` (empty for affine boundaries).
@@ -709,13 +773,29 @@ pub fn equilibrate_breaking(
     broken: &mut [bool],
     events: &mut Vec<BreakEvent>,
 ) -> Result<(EquilibriumReport, bool), RveFailure> {
+    let mut ws = real.workspace();
+    equilibrate_breaking_in(real, spec, rule, g, q, broken, events, &mut ws)
+}
+
+/// [`equilibrate_breaking`] in the workspace `ws` (of `real`).
+#[allow(clippy::too_many_arguments)]
+pub fn equilibrate_breaking_in(
+    real: &Realization,
+    spec: &RveSpec,
+    rule: Option<&Breaking>,
+    g: &[f64],
+    q: &mut [f64],
+    broken: &mut [bool],
+    events: &mut Vec<BreakEvent>,
+    ws: &mut Workspace,
+) -> Result<(EquilibriumReport, bool), RveFailure> {
     let rhs = real.constraint_rhs(g);
     let cons = real.constraints.as_ref().map(|(c, _)| Constraint {
         c: c.as_ref(),
         rhs: &rhs,
     });
     let cons = cons.as_ref();
-    let mut ws = Workspace::new(&real.model, &real.pres, cons.map_or(0, |c| c.rows()));
+    let mut q0 = Vec::new();
     let mut fallback = false;
     let mut relax_error = None;
     let implicit = implicit::Implicit(spec.solver.newton);
@@ -729,19 +809,18 @@ pub fn equilibrate_breaking(
         max_events,
         events,
         |q, broken| match spec.solver.kind {
-            SolverKind::Relax => {
-                relax.equilibrate(&real.model, q, broken, &real.pres, cons, &mut ws)
-            }
+            SolverKind::Relax => relax.equilibrate(&real.model, q, broken, &real.pres, cons, ws),
             SolverKind::Implicit => {
-                let q0 = q.to_vec();
-                match implicit.equilibrate(&real.model, q, broken, &real.pres, cons, &mut ws) {
+                q0.clear();
+                q0.extend_from_slice(q);
+                match implicit.equilibrate(&real.model, q, broken, &real.pres, cons, ws) {
                     Ok(r) => Ok(r),
                     Err(e @ StaticsError::NotConverged { .. }) if spec.solver.fallback => {
                         // Restart from the predictor, not from where Newton stalled.
                         q.copy_from_slice(&q0);
                         fallback = true;
                         relax
-                            .equilibrate(&real.model, q, broken, &real.pres, cons, &mut ws)
+                            .equilibrate(&real.model, q, broken, &real.pres, cons, ws)
                             .map_err(|r| {
                                 relax_error = Some(r);
                                 e
@@ -809,8 +888,17 @@ pub fn evaluate(
         }
     }
     let mut events = Vec::new();
-    let (rep, fallback) =
-        equilibrate_breaking(real, spec, rule, g, &mut to.q, &mut to.broken, &mut events)?;
-    let resp = tangent::full_response(real, g, to, &rep, events, fallback);
+    let mut ws = real.workspace();
+    let (rep, fallback) = equilibrate_breaking_in(
+        real,
+        spec,
+        rule,
+        g,
+        &mut to.q,
+        &mut to.broken,
+        &mut events,
+        &mut ws,
+    )?;
+    let resp = tangent::full_response(real, g, to, &rep, events, fallback, &mut ws);
     Ok(resp)
 }

@@ -123,8 +123,17 @@ pub fn linear_cache(real: &Realization) -> Option<LinearCache> {
 
 /// The condensation of the RVE at `q` with its boundary conditions.
 pub fn condensation(real: &Realization, q: &[f64], broken: &[bool]) -> Condensed {
-    let k = real.constraints.as_ref().map_or(0, |(c, _)| c.nrows());
-    let mut ws = Workspace::new(&real.model, &real.pres, k);
+    condensation_in(real, q, broken, &mut real.workspace())
+}
+
+/// [`condensation`] in the workspace `ws` (of `real`), reusing the factorization it holds
+/// when that is the tangent at `q`.
+pub fn condensation_in(
+    real: &Realization,
+    q: &[f64],
+    broken: &[bool],
+    ws: &mut Workspace,
+) -> Condensed {
     condense(
         &real.model,
         q,
@@ -136,7 +145,7 @@ pub fn condensation(real: &Realization, q: &[f64], broken: &[bool]) -> Condensed
             .map(|(c, b)| (c.as_ref(), b.as_ref())),
         &real.stress_dofs,
         real.a_s.as_ref(),
-        &mut ws,
+        ws,
     )
 }
 
@@ -275,6 +284,7 @@ pub fn full_response(
     rep: &EquilibriumReport,
     events: Vec<BreakEvent>,
     fallback: bool,
+    ws: &mut Workspace,
 ) -> RveResponse {
     let model = &real.model;
     let n = model.n_dofs();
@@ -310,7 +320,7 @@ pub fn full_response(
             (t, [0.0; 2], Some(q))
         }
     };
-    let cond = condensation(real, &cfg.q, &cfg.broken);
+    let cond = condensation_in(real, &cfg.q, &cfg.broken, ws);
     RveResponse {
         order: real.order,
         sigma,

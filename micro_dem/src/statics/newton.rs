@@ -2,11 +2,25 @@
 //! condensation of the stiffness onto the prescribed DOFs.
 //!
 //! # Newton
-//! `K_ff Δq_f = −r_f` with the dense tangent of [`StaticModel::assemble`] (RVEs of 20–400
-//! particles give at most a few hundred free DOFs: a dense partial-pivoting LU (faer, run
-//! sequentially so that the result does not depend on the thread count) beats a sparse one at
-//! these sizes), followed by a backtracking line search on the scaled residual 2-norm
-//! (moments divided by the mean particle diameter, so forces and moments weigh alike).
+//! `K_ff Δq_f = −r_f` with the tangent of [`StaticModel::assemble`], followed by a
+//! backtracking line search on the scaled residual 2-norm (moments divided by the mean
+//! particle diameter, so forces and moments weigh alike). The tangent is factorized by
+//! * the sparse LDLᵀ of [`super::sparse`] when only beams act (symmetric, the bond graph's
+//!   pattern, symbolic analysis done once per model in a [`SparsePattern`] that the
+//!   [`Workspace`] shares), and
+//! * a dense partial-pivoting LU otherwise: contacts in action (their tangent is not
+//!   symmetric), linear constraints (a saddle-point system), or a singular stiffness (below).
+//!
+//! Both run sequentially, so the result does not depend on the thread count.
+//!
+//! With small-displacement beams and no contact the tangent depends only on the set of broken
+//! bonds. The workspace remembers for which set its factorization was made; a later solve (a
+//! Newton iteration, a condensation, the next evaluation of the same RVE) with the same set
+//! reuses it instead of refactorizing. The reused factors are bitwise those a refactorization
+//! would give (same matrix, same element order, same algorithm), so results do not depend on
+//! what a pooled workspace did before. Such a linear RVE converges in one Newton step: the
+//! line search's trial state already shows a residual below the tolerance, and the solve
+//! returns there without another assembly.
 //! Converged when `max |r_f| ≤ tol · F̄` (scaled the same way), `F̄` the mean force of the
 //! active elements, or when `max |r_f|` is below the round-off floor of the element forces
 //! ([`super::model::AssemblyStats::round_off`]): under a rigid motion `F̄` itself is round-off
@@ -45,12 +59,14 @@
 //! elements' part, which a volume adjustment of the contact stress (8.37) needs.
 
 use super::model::Breaking;
-use super::model::{AssemblyStats, ElementKind, Sink, StaticModel};
+use super::model::{AssemblyStats, BondKinematics, ElementKind, Sink, StaticModel};
+use super::sparse::{SparseLdlt, SparsePattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::perm::PermRef;
 use faer::{Mat, MatMut, MatRef, Par};
 use nalgebra::Matrix6;
+use std::sync::Arc;
 
 /// Relative diagonal shift of a singular tangent (module docs).
 pub const REGULARIZATION: f64 = 1e-10;
@@ -287,13 +303,32 @@ impl Constraint<'_> {
     }
 }
 
+/// Which factorization a [`Workspace`] holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Held {
+    Nothing,
+    Dense,
+    Sparse,
+}
+
 /// Reusable buffers of the solvers for one model, one set of prescribed DOFs and `k`
-/// constraint rows.
+/// constraint rows (module docs: it also keeps the last factorization).
 pub struct Workspace {
     pub(crate) r: Vec<f64>,
     pub(crate) q_try: Vec<f64>,
     pub(crate) rhs: Mat<f64>,
-    pub(crate) lu: DenseLu,
+    /// The Newton step at the free DOFs (in the order of [`Prescribed::free`]).
+    step: Vec<f64>,
+    /// Dense LU, allocated on first use.
+    lu: Option<DenseLu>,
+    pattern: Option<Arc<SparsePattern>>,
+    sparse: Option<SparseLdlt>,
+    held: Held,
+    /// The held factorization is of the state-independent tangent of this broken set.
+    held_linear: bool,
+    held_broken: Vec<bool>,
+    /// Right-hand sides of a condensation.
+    rhs_m: Mat<f64>,
     pub(crate) elements: Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
     /// Dynamic relaxation: masses, velocities, previous residual.
     pub(crate) mass: Vec<f64>,
@@ -302,24 +337,52 @@ pub struct Workspace {
     /// Least-squares multipliers of the current state.
     pub(crate) lambda: Vec<f64>,
     k: usize,
+    nf: usize,
 }
 
 impl Workspace {
+    /// Buffers for `model` with `pres` prescribed and `constraint_rows` constraints; does the
+    /// sparse symbolic analysis itself (see [`Self::with_pattern`] to share one).
     pub fn new(model: &StaticModel, pres: &Prescribed, constraint_rows: usize) -> Self {
+        let pattern = if constraint_rows == 0 && !model.bonds().is_empty() {
+            SparsePattern::new(model, pres).map(Arc::new)
+        } else {
+            None
+        };
+        Self::with_pattern(model, pres, constraint_rows, pattern)
+    }
+
+    /// Buffers sharing the symbolic analysis `pattern` (of the same model and prescribed DOFs;
+    /// `None`: dense factorizations only).
+    pub fn with_pattern(
+        model: &StaticModel,
+        pres: &Prescribed,
+        constraint_rows: usize,
+        pattern: Option<Arc<SparsePattern>>,
+    ) -> Self {
         let n = model.n_dofs();
         let nf = pres.free().len();
         let k = constraint_rows;
+        let pattern = pattern.filter(|p| k == 0 && p.n() == nf);
         Workspace {
             r: vec![0.0; n],
             q_try: vec![0.0; n],
             rhs: Mat::zeros(nf + k, 1),
-            lu: DenseLu::new(nf + k),
+            step: vec![0.0; nf],
+            lu: None,
+            sparse: pattern.as_deref().map(SparseLdlt::new),
+            pattern,
+            held: Held::Nothing,
+            held_linear: false,
+            held_broken: Vec::new(),
+            rhs_m: Mat::zeros(0, 0),
             elements: Vec::new(),
             mass: vec![0.0; n],
             vel: vec![0.0; n],
             r_old: vec![0.0; n],
             lambda: vec![0.0; k],
             k,
+            nf,
         }
     }
 
@@ -331,6 +394,95 @@ impl Workspace {
     /// The constraint multipliers of the last solve (the loads the constraints exert).
     pub fn multipliers(&self) -> &[f64] {
         &self.lambda
+    }
+
+    /// Forgets the held factorization (the next solve factorizes afresh).
+    pub fn forget_factorization(&mut self) {
+        self.held = Held::Nothing;
+        self.held_linear = false;
+    }
+
+    /// Whether the next solve uses the sparse LDLᵀ when only beams act.
+    pub fn is_sparse(&self) -> bool {
+        self.pattern.is_some()
+    }
+
+    fn dense(&mut self) -> &mut DenseLu {
+        let n = self.nf + self.k;
+        self.lu.get_or_insert_with(|| DenseLu::new(n))
+    }
+
+    /// Whether the held factorization is that of the tangent at a state with `broken` and no
+    /// contact in action (small-displacement beams).
+    fn holds_linear(&self, model: &StaticModel, broken: &[bool]) -> bool {
+        self.held != Held::Nothing
+            && self.held_linear
+            && model.params().kinematics == BondKinematics::Linear
+            && self.held_broken.as_slice() == broken
+    }
+
+    fn set_held(&mut self, held: Held, linear: bool, broken: &[bool]) {
+        self.held = held;
+        self.held_linear = linear;
+        if linear {
+            self.held_broken.clear();
+            self.held_broken.extend_from_slice(broken);
+        }
+    }
+
+    /// Solves with the held factorization for the columns of `x` (free-DOF order; the
+    /// multiplier rows after them for a dense saddle-point system).
+    fn solve_held(&mut self, mut x: MatMut<'_, f64>) {
+        match self.held {
+            Held::Nothing => unreachable!("solve without a factorization"),
+            Held::Dense => self.lu.as_mut().expect("factorized").solve(x),
+            Held::Sparse => {
+                let p = self.pattern.as_deref().expect("sparse");
+                let sp = self.sparse.as_mut().expect("sparse");
+                // Into the factorized ordering and back, column by column through `step`.
+                for c in 0..x.ncols() {
+                    for i in 0..self.nf {
+                        self.step[p.position(i)] = x[(i, c)];
+                    }
+                    sp.solve(
+                        p,
+                        MatMut::from_column_major_slice_mut(&mut self.step, self.nf, 1),
+                    );
+                    for i in 0..self.nf {
+                        x[(i, c)] = self.step[p.position(i)];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Adds internal forces into `r` and the beams' tangent blocks into a sparse matrix; notes
+/// whether a contact tangent came by (which the sparse pattern cannot hold).
+struct SparseSink<'a> {
+    r: &'a mut [f64],
+    p: &'a SparsePattern,
+    m: &'a mut SparseLdlt,
+    contact: bool,
+}
+
+impl Sink for SparseSink<'_> {
+    fn element(
+        &mut self,
+        kind: ElementKind,
+        dofs: &[usize; 6],
+        r: &[f64; 6],
+        k: Option<&Matrix6<f64>>,
+    ) {
+        for a in 0..6 {
+            self.r[dofs[a]] += r[a];
+        }
+        if let Some(ke) = k {
+            match kind {
+                ElementKind::Beam(b) => self.m.add_bond(self.p, b, ke),
+                ElementKind::Contact(_) => self.contact = true,
+            }
+        }
     }
 }
 
@@ -489,7 +641,8 @@ pub fn internal_forces(
 }
 
 /// The unbalanced force at `q` into `ws.r` (internal forces minus the least-squares
-/// constraint loads at the free DOFs): returns the assembly totals and the scaled norms.
+/// constraint loads at the free DOFs; the internal forces themselves into `ws.r_old`): returns
+/// the assembly totals and the scaled norms.
 fn unbalanced(
     model: &StaticModel,
     q: &[f64],
@@ -500,6 +653,7 @@ fn unbalanced(
     ws: &mut Workspace,
 ) -> (AssemblyStats, f64, f64) {
     let st = internal_forces(model, q, broken, pres, &mut ws.r);
+    ws.r_old.copy_from_slice(&ws.r);
     gram.project(cons, pres, &mut ws.r, &mut ws.lambda);
     let (mx, n2) = residual_norms(&ws.r, pres, model.length_scale());
     (st, mx, n2)
@@ -508,7 +662,8 @@ fn unbalanced(
 /// Newton's method on the free DOFs of `q` under the constraints `cons` (module docs); the
 /// prescribed entries of `q` are kept. On return `ws.forces()` holds the internal forces at
 /// the solution (the reactions at prescribed and constrained DOFs) and `ws.multipliers()` the
-/// constraint loads.
+/// constraint loads. Allocation-free for a workspace that has factorized once (without
+/// constraints).
 pub fn equilibrate(
     model: &StaticModel,
     q: &mut [f64],
@@ -525,18 +680,10 @@ pub fn equilibrate(
     let gram = Gram::new(cons, pres);
     let mut rep = EquilibriumReport::default();
     for it in 0..=opts.max_iterations {
-        ws.r.fill(0.0);
-        ws.lu.a.fill(0.0);
-        let stats = model.assemble(
-            q,
-            broken,
-            it < opts.max_iterations,
-            &mut TangentSink {
-                r: &mut ws.r,
-                k: Some(ws.lu.a.as_mut().submatrix_mut(0, 0, nf, nf)),
-                pres,
-            },
-        );
+        // With a reusable factorization only the forces are needed.
+        let reuse = ws.holds_linear(model, broken);
+        let with_k = it < opts.max_iterations && !reuse;
+        let (stats, mut target) = assemble_system(model, q, broken, pres, cons, with_k, ws);
         ws.r_old.copy_from_slice(&ws.r);
         gram.project(cons, pres, &mut ws.r, &mut ws.lambda);
         let (mx, n2) = residual_norms(&ws.r, pres, ls);
@@ -554,32 +701,24 @@ pub fn equilibrate(
         if it == opts.max_iterations {
             break;
         }
-        let fill_c = |a: &mut MatMut<'_, f64>| {
-            if let Some(c) = cons {
-                for i in 0..k {
-                    for (col, &d) in pres.free().iter().enumerate() {
-                        a[(nf + i, col)] = c.c[(i, d)];
-                        a[(col, nf + i)] = -c.c[(i, d)];
-                    }
-                }
-            }
-        };
-        fill_c(&mut ws.lu.a.as_mut());
-        factor_regularized(&mut ws.lu, nf, &mut rep.regularized, |mut a| {
-            ws.r.fill(0.0);
-            a.fill(0.0);
-            model.assemble(
+        if !with_k && stats.contacts > 0 {
+            // A contact closed: the held beam-only factorization does not apply.
+            target = assemble_system(model, q, broken, pres, cons, true, ws).1;
+            ws.r.copy_from_slice(&ws.r_old);
+        }
+        if target != Held::Nothing {
+            factorize_system(
+                model,
                 q,
                 broken,
-                true,
-                &mut TangentSink {
-                    r: &mut ws.r,
-                    k: Some(a.as_mut().submatrix_mut(0, 0, nf, nf)),
-                    pres,
-                },
+                pres,
+                cons,
+                target,
+                stats.contacts,
+                &mut rep.regularized,
+                ws,
             );
-            fill_c(&mut a);
-        });
+        }
         for (row, &d) in pres.free().iter().enumerate() {
             ws.rhs[(row, 0)] = -ws.r_old[d];
         }
@@ -589,7 +728,9 @@ pub fn equilibrate(
                 ws.rhs[(nf + i, 0)] = c.rhs[i] - cq;
             }
         }
-        ws.lu.solve(ws.rhs.as_mut());
+        let mut rhs = std::mem::replace(&mut ws.rhs, Mat::zeros(0, 0));
+        ws.solve_held(rhs.as_mut());
+        ws.rhs = rhs;
         if let Some(row) = (0..nf).find(|&row| !ws.rhs[(row, 0)].is_finite()) {
             return Err(StaticsError::NonFinite {
                 what: "Newton update",
@@ -604,6 +745,7 @@ pub fn equilibrate(
         }
         let mut alpha = if big > 1.0 { 1.0 / big } else { 1.0 };
         let tries = if opts.line_search { 8 } else { 0 };
+        let mut converged = None;
         for t in 0..=tries {
             ws.q_try.copy_from_slice(q);
             for (row, &d) in pres.free().iter().enumerate() {
@@ -614,18 +756,172 @@ pub fn equilibrate(
             }
             let q_try = std::mem::take(&mut ws.q_try);
             let (st, mx_t, n2_t) = unbalanced(model, &q_try, broken, pres, cons, &gram, ws);
+            let rel_t = relative(mx_t, &st);
+            if mx_t.is_finite() && rel_t <= opts.tol && violation(cons, &q_try) <= 1e-10 {
+                converged = Some((st, rel_t));
+            }
             ws.q_try = q_try;
-            if n2_t <= (1.0 - 1e-4 * alpha) * n2 || relative(mx_t, &st) <= opts.tol {
+            if n2_t <= (1.0 - 1e-4 * alpha) * n2 || rel_t <= opts.tol {
                 break;
             }
             alpha *= 0.5;
         }
         q.copy_from_slice(&ws.q_try);
+        if let Some((st, rel_t)) = converged {
+            // The trial state is the solution: its forces are at hand (`unbalanced` kept them).
+            rep.residuals.push(rel_t);
+            rep.stats = st;
+            rep.iterations = it + 1;
+            ws.r.copy_from_slice(&ws.r_old);
+            return Ok(rep);
+        }
     }
     Err(StaticsError::NotConverged {
         iterations: opts.max_iterations,
         residual: rep.residuals.last().copied().unwrap_or(f64::NAN),
     })
+}
+
+/// Assembles the internal forces at `q` into `ws.r` and, with `with_k`, the tangent: into the
+/// sparse matrix if only beams act (no constraints, a pattern, no contact turning up), else
+/// into the dense one with the constraint rows. Returns the assembly totals and where the
+/// tangent went ([`Held::Nothing`] without it). The held factorization is void afterwards.
+fn assemble_system(
+    model: &StaticModel,
+    q: &[f64],
+    broken: &[bool],
+    pres: &Prescribed,
+    cons: Option<&Constraint<'_>>,
+    with_k: bool,
+    ws: &mut Workspace,
+) -> (AssemblyStats, Held) {
+    ws.r.fill(0.0);
+    if !with_k {
+        let st = model.assemble(
+            q,
+            broken,
+            false,
+            &mut TangentSink {
+                r: &mut ws.r,
+                k: None,
+                pres,
+            },
+        );
+        return (st, Held::Nothing);
+    }
+    ws.forget_factorization();
+    if cons.is_none()
+        && let (Some(p), Some(m)) = (ws.pattern.as_deref(), ws.sparse.as_mut())
+    {
+        m.a.fill(0.0);
+        let mut sink = SparseSink {
+            r: &mut ws.r,
+            p,
+            m,
+            contact: false,
+        };
+        let st = model.assemble(q, broken, true, &mut sink);
+        if !sink.contact {
+            return (st, Held::Sparse);
+        }
+        ws.r.fill(0.0);
+    }
+    let st = assemble_dense(model, q, broken, pres, cons, ws, false);
+    (st, Held::Dense)
+}
+
+/// The tangent at `q` into the dense matrix (with the constraint rows), the forces into `ws.r`
+/// (or, with `scratch`, into `ws.q_try`, keeping `ws.r`).
+fn assemble_dense(
+    model: &StaticModel,
+    q: &[f64],
+    broken: &[bool],
+    pres: &Prescribed,
+    cons: Option<&Constraint<'_>>,
+    ws: &mut Workspace,
+    scratch: bool,
+) -> AssemblyStats {
+    let nf = pres.free().len();
+    let n = nf + ws.k;
+    let lu = ws.lu.get_or_insert_with(|| DenseLu::new(n));
+    lu.a.fill(0.0);
+    let r = if scratch { &mut ws.q_try } else { &mut ws.r };
+    r.fill(0.0);
+    let st = model.assemble(
+        q,
+        broken,
+        true,
+        &mut TangentSink {
+            r,
+            k: Some(lu.a.as_mut().submatrix_mut(0, 0, nf, nf)),
+            pres,
+        },
+    );
+    fill_constraints(&mut lu.a.as_mut(), cons, pres);
+    st
+}
+
+/// The constraint rows and columns `[· −C_fᵀ; C_f ·]` of the dense saddle-point matrix.
+fn fill_constraints(a: &mut MatMut<'_, f64>, cons: Option<&Constraint<'_>>, pres: &Prescribed) {
+    if let Some(c) = cons {
+        let nf = pres.free().len();
+        for i in 0..c.rows() {
+            for (col, &d) in pres.free().iter().enumerate() {
+                a[(nf + i, col)] = c.c[(i, d)];
+                a[(col, nf + i)] = -c.c[(i, d)];
+            }
+        }
+    }
+}
+
+/// Factorizes the tangent [`assemble_system`] put into `target` (`contacts` in action at
+/// `q`): the sparse LDLᵀ if its pivots are sound, else the dense LU, regularized if
+/// singular (module docs). Records in `ws` what it holds; uses `ws.q_try` as scratch.
+#[allow(clippy::too_many_arguments)]
+fn factorize_system(
+    model: &StaticModel,
+    q: &[f64],
+    broken: &[bool],
+    pres: &Prescribed,
+    cons: Option<&Constraint<'_>>,
+    target: Held,
+    contacts: usize,
+    regularized: &mut bool,
+    ws: &mut Workspace,
+) {
+    let nf = pres.free().len();
+    let linear = model.params().kinematics == BondKinematics::Linear && contacts == 0;
+    if target == Held::Sparse {
+        let p = ws.pattern.as_deref().expect("sparse");
+        let ratio = ws.sparse.as_mut().expect("sparse").factor(p);
+        if ratio > SINGULAR_PIVOT {
+            ws.set_held(Held::Sparse, linear, broken);
+            return;
+        }
+        // Singular or indefinite: the dense path decides, and regularizes.
+        assemble_dense(model, q, broken, pres, cons, ws, true);
+    }
+    let mut reg = false;
+    let mut scratch = std::mem::take(&mut ws.q_try);
+    let lu = ws.dense();
+    factor_regularized(lu, nf, &mut reg, |mut a| {
+        a.fill(0.0);
+        scratch.fill(0.0);
+        model.assemble(
+            q,
+            broken,
+            true,
+            &mut TangentSink {
+                r: &mut scratch,
+                k: Some(a.as_mut().submatrix_mut(0, 0, nf, nf)),
+                pres,
+            },
+        );
+        fill_constraints(&mut a, cons, pres);
+    });
+    ws.q_try = scratch;
+    *regularized |= reg;
+    ws.set_held(Held::Dense, linear && !reg, broken);
 }
 
 /// Factorizes `lu.a`; if it is singular, refills it with `refill` and factorizes it with `μ`
@@ -716,7 +1012,9 @@ impl Condensed {
 /// The response of the equilibrium at `q` to the generalized coordinates `g` (module docs):
 /// the prescribed DOFs move by `a_p` (rows in the order of [`Prescribed::fixed`]), the
 /// constraint right-hand side by `b` (`k × m`, with `cons`); the stiffness is projected onto
-/// the stress DOFs `stress_dofs` with their map `a_s`.
+/// the stress DOFs `stress_dofs` with their map `a_s`. The interior stiffness is factorized
+/// once (or the factorization `ws` holds from the Newton solve at `q` is reused, module docs)
+/// and solved for the `m` right-hand sides `−K_fp A_p`, not for every boundary DOF.
 #[allow(clippy::too_many_arguments)]
 pub fn condense(
     model: &StaticModel,
@@ -733,8 +1031,10 @@ pub fn condense(
     let n = model.n_dofs();
     let nf = pres.free().len();
     let k = cons.map_or(0, |c| c.0.nrows());
+    debug_assert_eq!(k, ws.k);
     struct Collect<'a> {
         list: &'a mut Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
+        contacts: usize,
     }
     impl Sink for Collect<'_> {
         fn element(
@@ -746,50 +1046,69 @@ pub fn condense(
         ) {
             if let Some(k) = k {
                 self.list.push((kind, *dofs, *k));
+                self.contacts += usize::from(!kind.is_cohesive());
             }
         }
     }
     ws.elements.clear();
-    model.assemble(
-        q,
-        broken,
-        true,
-        &mut Collect {
-            list: &mut ws.elements,
-        },
-    );
-    let fill = |a: &mut MatMut<'_, f64>, elements: &[(ElementKind, [usize; 6], Matrix6<f64>)]| {
-        a.fill(0.0);
-        for (_, dofs, ke) in elements {
-            for r in 0..6 {
-                if pres.is_fixed(dofs[r]) {
-                    continue;
-                }
-                let ir = pres.index(dofs[r]);
-                for c in 0..6 {
-                    if !pres.is_fixed(dofs[c]) {
-                        a[(ir, pres.index(dofs[c]))] += ke[(r, c)];
+    let mut collect = Collect {
+        list: &mut ws.elements,
+        contacts: 0,
+    };
+    model.assemble(q, broken, true, &mut collect);
+    let contacts = collect.contacts;
+    let mut regularized = false;
+    if !(contacts == 0 && ws.holds_linear(model, broken)) {
+        // Refill from the element list (the same elements in the same order as an assembly).
+        let rhs_k = cons.map(|(c, _)| c);
+        let target = {
+            let elements = std::mem::take(&mut ws.elements);
+            let target = if rhs_k.is_none()
+                && contacts == 0
+                && let (Some(p), Some(sp)) = (ws.pattern.as_deref(), ws.sparse.as_mut())
+            {
+                sp.a.fill(0.0);
+                for (kind, _, ke) in &elements {
+                    if let ElementKind::Beam(b) = kind {
+                        sp.add_bond(p, *b, ke);
                     }
                 }
+                Held::Sparse
+            } else {
+                let lu = ws.dense();
+                lu.a.fill(0.0);
+                fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
+                Held::Dense
+            };
+            ws.elements = elements;
+            target
+        };
+        ws.forget_factorization();
+        let linear = model.params().kinematics == BondKinematics::Linear && contacts == 0;
+        let mut done = false;
+        if target == Held::Sparse {
+            let p = ws.pattern.as_deref().expect("sparse");
+            if ws.sparse.as_mut().expect("sparse").factor(p) > SINGULAR_PIVOT {
+                ws.set_held(Held::Sparse, linear, broken);
+                done = true;
+            } else {
+                let elements = std::mem::take(&mut ws.elements);
+                let lu = ws.dense();
+                lu.a.fill(0.0);
+                fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
+                ws.elements = elements;
             }
         }
-        if let Some((c, _)) = cons {
-            for i in 0..k {
-                for (col, &d) in pres.free().iter().enumerate() {
-                    a[(nf + i, col)] = c[(i, d)];
-                    a[(col, nf + i)] = -c[(i, d)];
-                }
-            }
+        if !done {
+            let elements = std::mem::take(&mut ws.elements);
+            let lu = ws.dense();
+            factor_regularized(lu, nf, &mut regularized, |mut a| {
+                a.fill(0.0);
+                fill_dense(&mut a, &elements, pres, rhs_k);
+            });
+            ws.elements = elements;
+            ws.set_held(Held::Dense, linear && !regularized, broken);
         }
-    };
-    let mut regularized = false;
-    {
-        let elements = &ws.elements;
-        let mut a_mut = ws.lu.a.as_mut();
-        fill(&mut a_mut, elements);
-        factor_regularized(&mut ws.lu, nf, &mut regularized, |mut a| {
-            fill(&mut a, elements)
-        });
     }
     // Right-hand sides: −K_fp A_p, and B − C_p A_p for the multiplier rows.
     let mut y = Mat::<f64>::zeros(n, m);
@@ -798,7 +1117,9 @@ pub fn condense(
             y[(d, g)] = a_p[(row, g)];
         }
     }
-    let mut rhs = Mat::<f64>::zeros(nf + k, m);
+    let mut rhs = std::mem::replace(&mut ws.rhs_m, Mat::zeros(0, 0));
+    rhs.resize_with(nf + k, m, |_, _| 0.0);
+    rhs.fill(0.0);
     for (_, dofs, ke) in &ws.elements {
         for c in 0..6 {
             if !pres.is_fixed(dofs[c]) {
@@ -829,12 +1150,15 @@ pub fn condense(
             }
         }
     }
-    ws.lu.solve(rhs.as_mut());
+    if nf + k > 0 {
+        ws.solve_held(rhs.as_mut());
+    }
     for (row, &d) in pres.free().iter().enumerate() {
         for g in 0..m {
             y[(d, g)] = rhs[(row, g)];
         }
     }
+    ws.rhs_m = rhs;
     // A_sᵀ (K Y)_s per kind.
     let mut srow = vec![usize::MAX; n];
     for (i, &d) in stress_dofs.iter().enumerate() {
@@ -875,5 +1199,36 @@ pub fn condense(
         contact,
         y,
         regularized,
+    }
+}
+
+/// The free-free element blocks into the dense matrix `a`, with the constraint rows of `c`.
+fn fill_dense(
+    a: &mut MatMut<'_, f64>,
+    elements: &[(ElementKind, [usize; 6], Matrix6<f64>)],
+    pres: &Prescribed,
+    c: Option<MatRef<'_, f64>>,
+) {
+    for (_, dofs, ke) in elements {
+        for r in 0..6 {
+            if pres.is_fixed(dofs[r]) {
+                continue;
+            }
+            let ir = pres.index(dofs[r]);
+            for cc in 0..6 {
+                if !pres.is_fixed(dofs[cc]) {
+                    a[(ir, pres.index(dofs[cc]))] += ke[(r, cc)];
+                }
+            }
+        }
+    }
+    if let Some(c) = c {
+        let nf = pres.free().len();
+        for i in 0..c.nrows() {
+            for (col, &d) in pres.free().iter().enumerate() {
+                a[(nf + i, col)] = c[(i, d)];
+                a[(col, nf + i)] = -c[(i, d)];
+            }
+        }
     }
 }
