@@ -463,6 +463,34 @@ impl StaticModel {
         }
     }
 
+    /// Number of contacts in action at `q` with the bonds `broken[k]` removed (the contacts of
+    /// [`Self::assemble`], without their forces).
+    pub fn contacts_in_action(&self, q: &[f64], broken: &[bool]) -> usize {
+        if self.law.is_none() {
+            return 0;
+        }
+        let mut a = [Vec2::zeros(); MAX_VERTICES];
+        let mut b = [Vec2::zeros(); MAX_VERTICES];
+        let mut n = 0;
+        for p in &self.pairs {
+            if let Some(k) = p.bond
+                && !broken[k]
+            {
+                continue;
+            }
+            let ui = Vec2::new(q[3 * p.i], q[3 * p.i + 1]);
+            let uj = Vec2::new(q[3 * p.j], q[3 * p.j + 1]);
+            if (self.x0[p.j] + uj - self.x0[p.i] - ui).norm() >= self.radius[p.i] + self.radius[p.j]
+            {
+                continue;
+            }
+            let na = self.placed_into(p.i, ui, q[3 * p.i + 2], &mut a);
+            let nb = self.placed_into(p.j, uj, q[3 * p.j + 2], &mut b);
+            n += usize::from(overlap(&a[..na], &b[..nb]).is_some());
+        }
+        n
+    }
+
     /// The breaking measure (4.3) of bond `b` at `q` under `rule`.
     pub fn breaking(&self, b: usize, q: &[f64], rule: &Breaking) -> BreakCheck {
         rule.check(&self.bond_deformation(b, q))

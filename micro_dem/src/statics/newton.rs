@@ -329,6 +329,9 @@ pub struct Workspace {
     held_broken: Vec<bool>,
     /// Right-hand sides of a condensation.
     rhs_m: Mat<f64>,
+    /// The condensation made with the held state-independent factorization (it depends on
+    /// the broken set only, like the factorization).
+    held_condensed: Option<Condensed>,
     pub(crate) elements: Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
     /// Dynamic relaxation: masses, velocities, previous residual.
     pub(crate) mass: Vec<f64>,
@@ -376,6 +379,7 @@ impl Workspace {
             held_linear: false,
             held_broken: Vec::new(),
             rhs_m: Mat::zeros(0, 0),
+            held_condensed: None,
             elements: Vec::new(),
             mass: vec![0.0; n],
             vel: vec![0.0; n],
@@ -400,6 +404,7 @@ impl Workspace {
     pub fn forget_factorization(&mut self) {
         self.held = Held::Nothing;
         self.held_linear = false;
+        self.held_condensed = None;
     }
 
     /// Whether the next solve uses the sparse LDLᵀ when only beams act.
@@ -422,6 +427,7 @@ impl Workspace {
     }
 
     fn set_held(&mut self, held: Held, linear: bool, broken: &[bool]) {
+        self.held_condensed = None;
         self.held = held;
         self.held_linear = linear;
         if linear {
@@ -1014,7 +1020,9 @@ impl Condensed {
 /// constraint right-hand side by `b` (`k × m`, with `cons`); the stiffness is projected onto
 /// the stress DOFs `stress_dofs` with their map `a_s`. The interior stiffness is factorized
 /// once (or the factorization `ws` holds from the Newton solve at `q` is reused, module docs)
-/// and solved for the `m` right-hand sides `−K_fp A_p`, not for every boundary DOF.
+/// and solved for the `m` right-hand sides `−K_fp A_p`, not for every boundary DOF. With
+/// small-displacement beams and no contact the result depends on the broken set only: it is
+/// kept with the factorization and returned again while that holds (bitwise the same).
 #[allow(clippy::too_many_arguments)]
 pub fn condense(
     model: &StaticModel,
@@ -1032,6 +1040,12 @@ pub fn condense(
     let nf = pres.free().len();
     let k = cons.map_or(0, |c| c.0.nrows());
     debug_assert_eq!(k, ws.k);
+    if ws.held_condensed.as_ref().is_some_and(|c| c.m == m)
+        && ws.holds_linear(model, broken)
+        && model.contacts_in_action(q, broken) == 0
+    {
+        return ws.held_condensed.clone().expect("checked");
+    }
     struct Collect<'a> {
         list: &'a mut Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
         contacts: usize,
@@ -1193,13 +1207,17 @@ pub fn condense(
         }
     }
     let [cohesive, contact] = parts;
-    Condensed {
+    let out = Condensed {
         m,
         cohesive,
         contact,
         y,
         regularized,
+    };
+    if contacts == 0 && ws.holds_linear(model, broken) {
+        ws.held_condensed = Some(out.clone());
     }
+    out
 }
 
 /// The free-free element blocks into the dense matrix `a`, with the constraint rows of `c`.
