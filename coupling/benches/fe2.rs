@@ -22,6 +22,7 @@ use coupling::scene::fe2::Fe2Scene;
 use coupling::scene::{self, Override, SceneSource};
 use std::fmt::Write as _;
 use std::path::PathBuf;
+use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
 
 const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
@@ -41,10 +42,45 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Wall time per step of `STEPS_B` event-driven steps (setup excluded) and the broken bonds.
-fn time_per_step(su: &Setup, threads: usize) -> (f64, usize) {
+/// Time per step in the stages of an FE² step (`RveMaterial::counters`), seconds.
+#[derive(Debug, Clone, Copy, Default)]
+struct Stages {
+    total: f64,
+    /// RVE evaluations (summed over threads; on 1 thread their wall time).
+    evaluation: f64,
+    /// Macro Newton solves without the RVE evaluations: assembly scatter, factorization,
+    /// solve, commit (serial).
+    macro_other: f64,
+    /// Break passes (parallel over the points).
+    break_pass: f64,
+    /// Search for the next critical bond (parallel over the points).
+    critical: f64,
+}
+
+impl Stages {
+    /// The serial remainder: everything but the RVE evaluations, break passes and the
+    /// critical-bond search.
+    fn serial(&self) -> f64 {
+        (self.total - self.evaluation - self.break_pass - self.critical).max(0.0)
+    }
+}
+
+fn counters(su: &Setup) -> [u64; 4] {
+    let c = &su.material.counters;
+    [
+        c.evaluation_ns.load(Relaxed),
+        c.macro_ns.load(Relaxed),
+        c.break_pass_ns.load(Relaxed),
+        c.critical_ns.load(Relaxed),
+    ]
+}
+
+/// Wall time per step of `STEPS_B` event-driven steps (setup excluded), the broken bonds, and
+/// the stage times per step.
+fn time_per_step(su: &Setup, threads: usize) -> (f64, usize, Stages) {
     let mut opts = su.options;
     opts.max_steps = STEPS_B;
+    let c0 = counters(su);
     with_threads(threads, || {
         let t = Instant::now();
         let (s, _) = fe2::drive(
@@ -56,10 +92,18 @@ fn time_per_step(su: &Setup, threads: usize) -> (f64, usize) {
             |_, _, _| {},
         )
         .unwrap();
-        (
-            t.elapsed().as_secs_f64() / s.reports.len() as f64,
-            fe2::broken_bonds(&s.committed),
-        )
+        let n = s.reports.len() as f64;
+        let total = t.elapsed().as_secs_f64() / n;
+        let c1 = counters(su);
+        let d = |i: usize| (c1[i] - c0[i]) as f64 * 1e-9 / n;
+        let st = Stages {
+            total,
+            evaluation: d(0),
+            macro_other: (d(1) - d(0)).max(0.0),
+            break_pass: d(2),
+            critical: d(3),
+        };
+        (total, fe2::broken_bonds(&s.committed), st)
     })
 }
 
@@ -121,11 +165,13 @@ fn main() {
     let c_only = std::env::args().any(|a| a == "--c-only");
     // (b)
     let mut csv = String::from(
-        "nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,broken_bonds\n",
+        "nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,broken_bonds,rve_eval_s,macro_other_s,break_pass_s,critical_s,serial_fraction,predicted_efficiency\n",
     );
     if !c_only {
-        writeln!(md, "### (b) FE² wall time per load step ({STEPS_B} event-driven steps of the default scene, medians of {REPEATS})\n").unwrap();
-        md.push_str("| mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken |\n|---|---|---|---|---|---|---|---|---|\n");
+        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+        writeln!(md, "### (b) FE² wall time per load step ({STEPS_B} event-driven steps of the default scene, medians of {REPEATS}; load average at the start: {})\n", load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")).unwrap();
+        md.push_str("Stages on 1 thread (ms per step): RVE evaluations (parallel), the rest of the macro Newton solves (assembly scatter, factorization, solve, commit: serial), break passes and the critical-bond search (parallel); serial fraction s = the remainder over the total, predicted 2-thread efficiency 1/(1 + s) (Amdahl, perfect balance of the parallel part).\n\n");
+        md.push_str("| mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken | RVE eval (ms) | macro rest (ms) | break passes (ms) | critical search (ms) | serial fraction | predicted efficiency |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     }
     let mut scaling: Vec<meshes::plot::Series> = Vec::new();
     for size in [5u32, 7, 9] {
@@ -140,32 +186,51 @@ fn main() {
             let np = su.material.realization(0).len();
             let mut t1 = Vec::new();
             let mut t2 = Vec::new();
+            let mut stages = Vec::new();
             let mut nb = 0;
             for _ in 0..REPEATS {
-                t1.push(time_per_step(&su, 1).0);
+                let r1 = time_per_step(&su, 1);
+                t1.push(r1.0);
+                stages.push(r1.2);
                 let r = time_per_step(&su, 2);
                 t2.push(r.0);
                 nb = r.1;
             }
+            // The stage split of the median 1-thread run.
+            stages.sort_by(|a, b| a.total.total_cmp(&b.total));
+            let st = stages[stages.len() / 2];
             let (m1, m2) = (median(t1), median(t2));
             let eff = m1 / (2.0 * m2);
+            let sf = st.serial() / st.total;
+            let pred = 1.0 / (1.0 + sf);
             eprintln!(
-                "(b) {nx}x{} RVE_{size}: {m1:.4} s / {m2:.4} s per step, efficiency {eff:.3}",
+                "(b) {nx}x{} RVE_{size}: {m1:.4} s / {m2:.4} s per step, efficiency {eff:.3}; 1 thread: {st:?}, serial fraction {sf:.3}, predicted efficiency {pred:.3}",
                 2 * nx
             );
             writeln!(
                 csv,
-                "{nx},{},{ngp},{size},{np},{m1:.6},{m2:.6},{:.4},{eff:.4},{nb}",
-                2 * nx,
-                m1 / m2
-            )
-            .unwrap();
-            writeln!(
-                md,
-                "| {nx}×{} | {ngp} | RVE_{size} | {np} | {m1:.4} | {m2:.4} | {:.2} | {:.0} % | {nb} |",
+                "{nx},{},{ngp},{size},{np},{m1:.6},{m2:.6},{:.4},{eff:.4},{nb},{:.6},{:.6},{:.6},{:.6},{sf:.4},{pred:.4}",
                 2 * nx,
                 m1 / m2,
-                100.0 * eff
+                st.evaluation,
+                st.macro_other,
+                st.break_pass,
+                st.critical
+            )
+            .unwrap();
+            let ms = |x: f64| format!("{:.2}", 1e3 * x);
+            writeln!(
+                md,
+                "| {nx}×{} | {ngp} | RVE_{size} | {np} | {m1:.4} | {m2:.4} | {:.2} | {:.0} % | {nb} | {} | {} | {} | {} | {:.2} | {:.0} % |",
+                2 * nx,
+                m1 / m2,
+                100.0 * eff,
+                ms(st.evaluation),
+                ms(st.macro_other),
+                ms(st.break_pass),
+                ms(st.critical),
+                sf,
+                100.0 * pred
             )
             .unwrap();
             xs.push(ngp as f64);

@@ -18,7 +18,7 @@
 use crate::commands::SceneArgs;
 use crate::error::{FedemError, Result};
 use crate::output::{self, Curve, OutDir, StoppedBy, Summary, finite_json};
-use crate::rve::material::{BreakingMode, Realizations, Weakening};
+use crate::rve::material::{BreakingMode, Realizations, Weakening, elapsed_ns};
 use crate::rve::{RveMaterial, RveState};
 use crate::scene::fe2::Fe2Scene;
 use crate::scene::{self, Loaded, SceneSource};
@@ -147,29 +147,41 @@ pub struct StepBreaks {
 /// deform in proportion to g), so `s = 2/(b + √(b² + 4a))`; the minimum over points and bonds.
 /// Bonds in compression that the rule never breaks are skipped. `∞` when nothing is loaded.
 pub fn critical_scale(material: &RveMaterial, states: &[RveState]) -> f64 {
-    let mut smin = f64::INFINITY;
-    for (k, st) in states.iter().enumerate() {
-        let Some(rule) = material.rule_at(st.out.x) else {
-            continue;
-        };
-        let real = material.realization(k);
-        for b in 0..real.model.bonds().len() {
-            if st.config.broken[b] {
-                continue;
+    use rayon::prelude::*;
+    let t0 = Instant::now();
+    // The minimum is exact and independent of the order: the points in parallel.
+    let smin = states
+        .par_iter()
+        .enumerate()
+        .map(|(k, st)| {
+            let Some(rule) = material.rule_at(st.out.x) else {
+                return f64::INFINITY;
+            };
+            let real = material.realization(k);
+            let mut smin = f64::INFINITY;
+            for b in 0..real.model.bonds().len() {
+                if st.config.broken[b] {
+                    continue;
+                }
+                let d = real.model.bond_deformation(b, &st.config.q);
+                if !rule.in_compression && d.eps < 0.0 {
+                    continue;
+                }
+                let r = d.eps / rule.rule.eps_max;
+                let a = r * r;
+                let bb = d.theta_i.abs().max(d.theta_j.abs()) / rule.rule.phi_max;
+                let den = bb + (bb * bb + 4.0 * a).sqrt();
+                if den > 0.0 {
+                    smin = smin.min(2.0 / den);
+                }
             }
-            let d = real.model.bond_deformation(b, &st.config.q);
-            if !rule.in_compression && d.eps < 0.0 {
-                continue;
-            }
-            let r = d.eps / rule.rule.eps_max;
-            let a = r * r;
-            let bb = d.theta_i.abs().max(d.theta_j.abs()) / rule.rule.phi_max;
-            let den = bb + (bb * bb + 4.0 * a).sqrt();
-            if den > 0.0 {
-                smin = smin.min(2.0 / den);
-            }
-        }
-    }
+            smin
+        })
+        .reduce(|| f64::INFINITY, f64::min);
+    material
+        .counters
+        .critical_ns
+        .fetch_add(elapsed_ns(t0), Ordering::Relaxed);
     smin
 }
 
@@ -220,7 +232,9 @@ pub fn drive<'a>(
                     target = target.min(s.lambda * scale * (1.0 + tolerance));
                 }
                 let target = target.min(max_lambda);
+                let t0 = Instant::now();
                 s.solve_to(target, 1, |_, _| {})?;
+                macro_time(material, t0);
                 let rep = s.reports.last().cloned().expect("a step was taken");
                 on_step(&s, &rep, &br);
                 let f = problem.force(&s);
@@ -238,7 +252,9 @@ pub fn drive<'a>(
                     iterations: 0,
                 };
                 if pass.bonds > 0 {
+                    let t0 = Instant::now();
                     br.iterations = s.reequilibrate()?.iterations;
+                    macro_time(material, t0);
                 }
             }
         }
@@ -307,6 +323,14 @@ pub fn drive<'a>(
         }
     };
     Ok((s, end))
+}
+
+/// Adds the wall time since `t0` to the macro-solve counter.
+fn macro_time(material: &RveMaterial, t0: Instant) {
+    material
+        .counters
+        .macro_ns
+        .fetch_add(elapsed_ns(t0), Ordering::Relaxed);
 }
 
 /// Total broken bonds over the committed RVEs.
@@ -657,6 +681,7 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
     let counters = json!({
         "rve_evaluations": c.evaluations.load(Ordering::Relaxed),
         "linear_evaluations": c.linear.load(Ordering::Relaxed),
+        "cached_evaluations": c.cached.load(Ordering::Relaxed),
         "dr_fallbacks": c.fallbacks.load(Ordering::Relaxed),
         "bond_failures_evaluated": c.bond_failures.load(Ordering::Relaxed),
         "rve_failures": c.failures.load(Ordering::Relaxed),

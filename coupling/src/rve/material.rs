@@ -13,8 +13,9 @@
 //! index)`. An optional [`Weakening`] scales the breaking thresholds of the points near a
 //! position — the imperfection that selects one band.
 //!
-//! The counters (evaluations, linear ones, fallbacks, bond failures) are statistics for the
-//! run's report only; they are atomics and never feed back into a result.
+//! The counters (evaluations, linear ones, fallbacks, bond failures, and the time spent in
+//! the stages of an FE² step) are statistics for the run's report and the benchmarks only;
+//! they are atomics and never feed back into a result.
 
 use super::tangent::{micropolar_g, reduce_micropolar};
 use super::{Configuration, Order, Realization, RveResponse, RveSpec, SpecError, evaluate};
@@ -78,6 +79,24 @@ pub struct PointOutput {
 pub struct RveState {
     pub config: Configuration,
     pub out: PointOutput,
+    /// The macro response at `config.g`, while `config` is the Newton equilibrium that
+    /// response came from (cleared when a break pass changes the configuration).
+    pub cached: Option<CachedResponse>,
+}
+
+/// The macro stress, tangent and energy of a solved state ([`RveState::cached`]).
+///
+/// Evaluating a state again at its own kinematics — what a macro Newton step does first, at
+/// the converged displacement — starts Newton at its own solution: the same configuration and
+/// response come out, bitwise (the predictor adds an exactly zero affine increment, the first
+/// residual is the one that passed the same test, the condensation is the same). The cache
+/// returns them without the solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CachedResponse {
+    pub g: [f64; 10],
+    pub stress: [f64; 6],
+    pub tangent: [f64; 36],
+    pub energy_density: f64,
 }
 
 /// Run statistics.
@@ -88,6 +107,22 @@ pub struct Counters {
     pub fallbacks: AtomicU64,
     pub bond_failures: AtomicU64,
     pub failures: AtomicU64,
+    /// Nanoseconds spent in RVE evaluations, summed over the threads (the parallel stage of
+    /// a macro assembly).
+    pub evaluation_ns: AtomicU64,
+    /// Evaluations at a state's own kinematics answered from [`RveState::cached`].
+    pub cached: AtomicU64,
+    /// Wall nanoseconds of the FE² driver's stages (`crate::fe2::drive`): macro Newton
+    /// solves (assembly with the RVE evaluations, factorization, solve, commit), break passes
+    /// (parallel over the points), and the search for the next critical bond.
+    pub macro_ns: AtomicU64,
+    pub break_pass_ns: AtomicU64,
+    pub critical_ns: AtomicU64,
+}
+
+/// Nanoseconds since `t`, for the counters.
+pub(crate) fn elapsed_ns(t: std::time::Instant) -> u64 {
+    u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX)
 }
 
 /// When bonds break.
@@ -206,6 +241,8 @@ impl RveMaterial {
             BreakingMode::Staggered => None,
         };
         self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
+        trial.cached = None;
+        let t0 = std::time::Instant::now();
         let resp = evaluate(
             real,
             &self.spec,
@@ -214,6 +251,11 @@ impl RveMaterial {
             &committed.config,
             &mut trial.config,
         )
+        .inspect(|_| {
+            self.counters
+                .evaluation_ns
+                .fetch_add(elapsed_ns(t0), Ordering::Relaxed);
+        })
         .map_err(|e| {
             self.counters.failures.fetch_add(1, Ordering::Relaxed);
             if std::env::var("FEDEM_DEBUG_DUMP").is_ok() {
@@ -265,6 +307,7 @@ impl RveMaterial {
     /// parallel (each independent, so the result does not depend on the thread count). The
     /// states' output stresses are stale afterwards until the macro problem is re-equilibrated.
     pub fn break_pass(&self, states: &mut [RveState]) -> Result<BreakPass, MaterialError> {
+        let t0 = std::time::Instant::now();
         let results: Vec<Result<(usize, bool), MaterialError>> = states
             .par_iter_mut()
             .enumerate()
@@ -277,6 +320,9 @@ impl RveMaterial {
             pass.points += usize::from(n > 0);
             pass.fallbacks += usize::from(fb);
         }
+        self.counters
+            .break_pass_ns
+            .fetch_add(elapsed_ns(t0), Ordering::Relaxed);
         Ok(pass)
     }
 
@@ -291,6 +337,8 @@ impl RveMaterial {
         if !critical {
             return Ok((0, false));
         }
+        st.cached = None;
+        let cfg = &mut st.config;
         let mut events = Vec::new();
         let g = cfg.g;
         let (_, fallback) = super::equilibrate_breaking(
@@ -333,6 +381,7 @@ impl Material for RveMaterial {
         RveState {
             config: Configuration::virgin(self.realization(gp.index)),
             out: PointOutput::default(),
+            cached: None,
         }
     }
 
@@ -349,12 +398,33 @@ impl Material for RveMaterial {
             ));
         };
         let g = micropolar_g(h, phi, kappa);
+        let mut r = Response::zero(6);
+        if let Some(c) = &committed.cached
+            && c.g == g
+        {
+            self.counters.cached.fetch_add(1, Ordering::Relaxed);
+            trial.config.q.clone_from(&committed.config.q);
+            trial.config.broken.clone_from(&committed.config.broken);
+            trial.config.g = committed.config.g;
+            trial.out = committed.out;
+            trial.cached = committed.cached;
+            r.stress[..6].copy_from_slice(&c.stress);
+            r.tangent[..36].copy_from_slice(&c.tangent);
+            r.energy_density = c.energy_density;
+            return Ok(r);
+        }
         let resp = self.respond(gp, &g, committed, trial)?;
         let (s, c) = reduce_micropolar(&resp.sigma, &resp.tangent);
-        let mut r = Response::zero(6);
         r.stress[..6].copy_from_slice(&s);
         r.tangent[..36].copy_from_slice(&c);
         r.energy_density = resp.energy_density;
+        // Only a Newton (or linear) equilibrium reproduces itself (a relaxed one is looser).
+        trial.cached = (!resp.fallback && resp.events.is_empty()).then_some(CachedResponse {
+            g,
+            stress: s,
+            tangent: c,
+            energy_density: resp.energy_density,
+        });
         if r.stress[..6]
             .iter()
             .chain(&r.tangent[..36])
