@@ -14,7 +14,7 @@
 //! `cargo bench -p coupling --bench fe2 -- OUT_DIR` writes `fe2_scaling.csv`,
 //! `fe2_speed_error.csv`, `fe2.md` (both tables) and `fe2_scaling.png`,
 //! `fe2_speed_error.png` to OUT_DIR (default `scripts/bench/results/fe2` relative to the working directory, which `cargo bench` sets to `coupling/`; the script passes an absolute path); with `--c-only` only
-//! (c), its table in `fe2_c.md`.
+//! (c), its table in `fe2_c.md`; with `--b-only` only (b), its table in `fe2_b.md`.
 
 use coupling::fe2::{self, LoadPath, Setup};
 use coupling::output::with_threads;
@@ -252,6 +252,11 @@ fn main() {
             "s per step",
             scaling,
         );
+    }
+    if std::env::args().any(|a| a == "--b-only") {
+        std::fs::write(out.join("fe2_b.md"), &md).unwrap();
+        println!("{md}");
+        return;
     }
     // (c)
     let (f_ref, t_ref, nb_ref) = reaction(&sets(16, 9), 2);
