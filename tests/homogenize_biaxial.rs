@@ -61,7 +61,8 @@
 
 mod homogenize_common;
 
-use homogenize_common::{Frame, mean, pvd, strongest_line};
+use homogenize_common::{Frame, pvd};
+use micro_dem::homogenize::locate::{BandRule, locate_bands, mean};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
@@ -267,14 +268,10 @@ fn band_study(out: &Path, s: &Value) {
         let x = frame.xy();
         let phi = rotation(o);
         let field: Vec<f64> = phi.iter().zip(&phi_a).map(|(p, q)| (p - q).abs()).collect();
-        let none = vec![false; x.len()];
-        let l1 = strongest_line(&x, &field, 1.0, 15, &none);
-        let near1: Vec<bool> = x.iter().map(|p| l1.distance(*p) < 6.0).collect();
-        let l2 = strongest_line(&x, &field, 1.0, 15, &near1);
-        let inside: Vec<usize> = (0..x.len()).filter(|&i| l1.distance(x[i]) <= 1.0).collect();
-        let outside: Vec<usize> = (0..x.len())
-            .filter(|&i| l1.distance(x[i]) > 11.0 && l2.distance(x[i]) > 11.0)
-            .collect();
+        // The rule (module doc) is `micro_dem::homogenize::locate`'s default, the driver's.
+        let bands = locate_bands(&x, &field, &BandRule::default()).expect("a band");
+        let (l1, l2) = (bands.first, bands.second.expect("a second band"));
+        let (inside, outside) = (bands.inside, bands.outside);
         println!(
             "output {o}: band 1 at {:.0}° (mean |Δφ| {:.3}), band 2 at {:.0}° ({:.3}); {} bases inside, {} outside, mean |Δφ| outside {:.3}",
             l1.theta_deg,

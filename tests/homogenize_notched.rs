@@ -47,7 +47,8 @@
 
 mod homogenize_common;
 
-use homogenize_common::{Frame, mean, pvd};
+use homogenize_common::{Frame, pvd};
+use micro_dem::homogenize::locate::{CrackRule, crack_line, crack_tip, mean, output_after_tip};
 use std::path::Path;
 use std::process::Command;
 
@@ -131,24 +132,11 @@ fn check(out: &Path) {
     let (bt, bx, by) = (col(&bh, "time_s"), col(&bh, "x_mid"), col(&bh, "y_mid"));
     let xmin = x0s.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
     let xmax = x0s.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max);
-    let near = |x0: f64, w: f64| -> Vec<&Vec<f64>> {
-        bonds.iter().filter(|r| (r[bx] - x0).abs() <= w).collect()
-    };
-    let mut best: Option<(f64, f64)> = None;
-    let mut x0 = 0.5 * (xmin + xmax);
-    while x0 <= xmax {
-        let b = near(x0, 2.0);
-        if b.len() >= 3 {
-            let lo = b.iter().map(|r| r[by]).fold(f64::INFINITY, f64::min);
-            let hi = b.iter().map(|r| r[by]).fold(f64::NEG_INFINITY, f64::max);
-            if best.is_none_or(|(_, s)| hi - lo < s) {
-                best = Some((x0, hi - lo));
-            }
-        }
-        x0 += 0.5;
-    }
-    let (x0, spread) = best.expect("the crack crosses the right half of the base particles");
-    let yc = mean(near(x0, 2.0).iter().map(|r| r[by]));
+    // The rule (module doc) is `micro_dem::homogenize::locate`'s default, the driver's.
+    let mids: Vec<[f64; 2]> = bonds.iter().map(|r| [r[bx], r[by]]).collect();
+    let line = crack_line(&mids, 0.5 * (xmin + xmax), xmax, &CrackRule::default())
+        .expect("the crack crosses the right half of the base particles");
+    let (x0, spread, yc) = (line.x0, line.spread, line.y_c);
     println!(
         "profile line x0 = {x0:.1} cm (bases at x ∈ [{xmin:.1}, {xmax:.1}]): crack at y = {yc:.2} cm, spread {spread:.2} cm"
     );
@@ -159,16 +147,11 @@ fn check(out: &Path) {
     // The crack runs from the notch (right) to the left: its tip at time t is the smallest x
     // of the bonds broken by then.
     let diameter = 2.0 * f(&h["realized"]["RVE_9"]["radius_cm"]);
-    let tip = |t: f64| {
-        bonds
-            .iter()
-            .filter(|r| r[bt] <= t)
-            .map(|r| r[bx])
-            .fold(f64::INFINITY, f64::min)
-    };
-    let state = frames
-        .iter()
-        .position(|(t, _)| tip(*t) <= x0 - diameter)
+    let bt: Vec<f64> = bonds.iter().map(|r| r[bt]).collect();
+    let bxs: Vec<f64> = mids.iter().map(|m| m[0]).collect();
+    let tip = |t: f64| crack_tip(&bt, &bxs, t);
+    let times: Vec<f64> = frames.iter().map(|(t, _)| *t).collect();
+    let state = output_after_tip(&times, &bt, &bxs, x0, diameter)
         .expect("an output after the crack tip passed the line");
     println!(
         "state: output {state}, t = {:.5} s, crack tip at x = {:.1} cm",

@@ -1,6 +1,6 @@
 //! Shared by the homogenization studies: reading fedem's own VTK frames (the `.pvd` index and
 //! the binary `.vtu` point data `meshes::vtk` writes: base64, a little-endian u64 byte count,
-//! then the values), and locating a straight band in a scattered field.
+//! then the values); the band and crack rules are `micro_dem::homogenize::locate`'s.
 #![allow(dead_code)]
 
 use std::collections::HashMap;
@@ -124,74 +124,4 @@ impl Frame {
         let (nc, v) = self.get("points");
         v.chunks(*nc).map(|c| [c[0], c[1]]).collect()
     }
-}
-
-/// A straight line `n·x = s` with unit normal `n = (−sin θ, cos θ)` (θ its angle from the x axis).
-#[derive(Debug, Clone, Copy)]
-pub struct Line {
-    pub theta_deg: f64,
-    pub offset: f64,
-    /// Mean of the field over the points within the half-width of the line.
-    pub score: f64,
-}
-
-impl Line {
-    pub fn distance(&self, p: [f64; 2]) -> f64 {
-        let t = self.theta_deg.to_radians();
-        (-t.sin() * p[0] + t.cos() * p[1] - self.offset).abs()
-    }
-}
-
-/// The line, among angles 15°…165° (1° apart) and offsets 0.25 cm apart, along which the mean
-/// of `field` over the points within `half_width` of it is largest (at least `min_points`
-/// points, and none of those flagged in `exclude`): the centre line of a straight band.
-pub fn strongest_line(
-    pts: &[[f64; 2]],
-    field: &[f64],
-    half_width: f64,
-    min_points: usize,
-    exclude: &[bool],
-) -> Line {
-    let mut best = Line {
-        theta_deg: 0.0,
-        offset: 0.0,
-        score: f64::NEG_INFINITY,
-    };
-    for deg in 15..=165 {
-        let t = (deg as f64).to_radians();
-        let d: Vec<f64> = pts
-            .iter()
-            .map(|p| -t.sin() * p[0] + t.cos() * p[1])
-            .collect();
-        let lo = d.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = d.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let mut s = lo;
-        while s <= hi {
-            let (mut sum, mut k) = (0.0, 0usize);
-            for i in 0..pts.len() {
-                if !exclude[i] && (d[i] - s).abs() <= half_width {
-                    sum += field[i];
-                    k += 1;
-                }
-            }
-            if k >= min_points && sum / k as f64 > best.score {
-                best = Line {
-                    theta_deg: deg as f64,
-                    offset: s,
-                    score: sum / k as f64,
-                };
-            }
-            s += 0.25;
-        }
-    }
-    best
-}
-
-pub fn mean(xs: impl IntoIterator<Item = f64>) -> f64 {
-    let (mut s, mut k) = (0.0, 0usize);
-    for x in xs {
-        s += x;
-        k += 1;
-    }
-    s / k.max(1) as f64
 }

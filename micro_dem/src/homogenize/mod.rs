@@ -6,6 +6,8 @@
 //! * [`micropolar`]: stresses, couple stresses, the volume term and the kinematic averages of
 //!   ch. 8, (8.22)–(8.30), (8.37), (8.39);
 //! * [`hill`]: the restricted Hill condition (8.33)–(8.34);
+//! * [`locate`]: the shear band's centre line, the populations inside and outside it, and
+//!   the line across a crack, from the run's own data (figs. 8.12–8.13, 9.4);
 //! * [`gradient`]: the least-squares Taylor fit (9.2)–(9.17) and the fluctuations (9.4),
 //!   (9.28)₁, (9.29)–(9.30);
 //! * [`gradient_stress`]: the higher-order stresses (9.26) and the work of the fluctuations
@@ -32,6 +34,7 @@
 pub mod gradient;
 pub mod gradient_stress;
 pub mod hill;
+pub mod locate;
 pub mod micropolar;
 pub mod pass;
 pub mod rve;
