@@ -94,14 +94,7 @@ pub fn linear_cache(real: &Realization) -> Option<LinearCache> {
         .bonds()
         .iter()
         .map(|b| {
-            let dofs = [
-                3 * b.i,
-                3 * b.i + 1,
-                3 * b.i + 2,
-                3 * b.j,
-                3 * b.j + 1,
-                3 * b.j + 2,
-            ];
+            let dofs = b.dofs();
             let b0 = b.b0();
             let mut out = vec![0.0; 3 * m];
             for r in 0..3 {

@@ -157,6 +157,12 @@ pub struct StaticBond {
 }
 
 impl StaticBond {
+    /// The model DOFs of the bond's two particles, `[u_i, φ_i, u_j, φ_j]` (3 per particle).
+    #[inline]
+    pub fn dofs(&self) -> [usize; 6] {
+        dofs_of(self.i, self.j)
+    }
+
     /// The small-displacement stiffness `K₀` (6×6, DOFs `[u_i, φ_i, u_j, φ_j]`).
     pub fn k0(&self) -> &Matrix6<f64> {
         &self.k0

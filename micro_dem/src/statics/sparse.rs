@@ -160,14 +160,7 @@ impl SparsePattern {
             .bonds()
             .iter()
             .map(|b| {
-                let dofs = [
-                    3 * b.i,
-                    3 * b.i + 1,
-                    3 * b.i + 2,
-                    3 * b.j,
-                    3 * b.j + 1,
-                    3 * b.j + 2,
-                ];
+                let dofs = b.dofs();
                 let mut out = [NONE; 36];
                 for a in 0..6 {
                     if pres.is_fixed(dofs[a]) {
