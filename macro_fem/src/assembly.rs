@@ -341,19 +341,31 @@ pub struct Model {
     pub f_fixed: Vec<f64>,
     /// Groups with prescribed DOFs, for reactions: (name, DOFs prescribed by it).
     pub reaction_groups: Vec<(String, Vec<usize>)>,
-    pub pattern: Pattern,
     /// The mesh (kept for output and group queries).
     pub mesh: Mesh,
 }
 
-/// Wall times of the stages of [`Model::new_timed`] (s).
+/// Wall times of [`Model::new_timed`] (s).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ModelTimes {
     /// Cell checks, DOF numbering, Dirichlet data and reference loads.
     pub build_s: f64,
-    /// The sparsity pattern of K_ff and the element scatter maps.
-    pub pattern_s: f64,
 }
+
+/// How a [`Pattern`] stores K_ff.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Storage {
+    /// Both triangles, rows and columns in the free-DOF numbering (any tangent; LU).
+    Full,
+    /// The lower triangle (row ≥ column) of the symmetric K_ff in the elimination order of
+    /// a fill-reducing permutation, the layout the supernodal Cholesky factorizes directly:
+    /// no permuted copy of the matrix per factorization, half the entries to assemble.
+    Lower,
+}
+
+/// Scatter-map entry of a [`Storage::Lower`] pattern for a local pair that falls in the upper
+/// triangle: its mirror, the local pair (j, i), carries the value.
+pub const MIRRORED: u32 = u32::MAX - 1;
 
 /// CSC pattern of K_ff and the element scatter maps.
 #[derive(Debug, Clone)]
@@ -361,9 +373,212 @@ pub struct Pattern {
     pub col_ptr: Vec<usize>,
     pub row_idx: Vec<usize>,
     /// For element e, `map[e * nd² + i * nd + j]` = value position of (row i, col j), or
-    /// `u32::MAX` if either DOF is prescribed.
+    /// `u32::MAX` if either DOF is prescribed, or [`MIRRORED`].
     pub map: Vec<u32>,
     pub nd: usize,
+    pub storage: Storage,
+    /// Matrix index of each free DOF (rows and columns of the stored matrix): the identity
+    /// for [`Storage::Full`], the elimination order for [`Storage::Lower`].
+    pub pos: Vec<usize>,
+}
+
+impl Pattern {
+    /// Value position of the diagonal entry of free DOF `j`.
+    pub fn diagonal(&self, j: usize) -> Option<usize> {
+        let c = self.pos[j];
+        let col = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
+        col.binary_search(&c).ok().map(|k| self.col_ptr[c] + k)
+    }
+
+    /// y = Kᵀ x for free-DOF vectors x, y (K symmetric if the storage is [`Storage::Lower`]).
+    pub fn mul_transpose(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        let n = self.pos.len();
+        match self.storage {
+            Storage::Full => {
+                for j in 0..n {
+                    y[j] = (self.col_ptr[j]..self.col_ptr[j + 1])
+                        .map(|k| values[k] * x[self.row_idx[k]])
+                        .sum();
+                }
+            }
+            Storage::Lower => {
+                let mut xp = vec![0.0; n];
+                for j in 0..n {
+                    xp[self.pos[j]] = x[j];
+                }
+                let mut yp = vec![0.0; n];
+                for c in 0..n {
+                    let mut acc = 0.0;
+                    for k in self.col_ptr[c]..self.col_ptr[c + 1] {
+                        let r = self.row_idx[k];
+                        acc += values[k] * xp[r];
+                        if r != c {
+                            yp[r] += values[k] * xp[c];
+                        }
+                    }
+                    yp[c] += acc;
+                }
+                for j in 0..n {
+                    y[j] = yp[self.pos[j]];
+                }
+            }
+        }
+    }
+
+    /// The CSC pattern of K_ff of `model` (rows sorted) and the element scatter maps, in the
+    /// free-DOF numbering with both triangles (`order` None) or as the lower triangle in the
+    /// elimination order `order` (position → free DOF). Column c holds the free DOFs of the
+    /// elements that contain the DOF of column c; DOFs of one node (or one element)
+    /// contained in the same elements share that row list, so it is merged and sorted once
+    /// per such group (for the lower triangle a column keeps the list's tail from its own
+    /// index), and each element locates its rows once per group.
+    pub fn new(model: &Model, order: Option<&[usize]>) -> Pattern {
+        let nd = model.nd();
+        let nf = model.n_free;
+        let ne = model.elements.len();
+        let nn = model.nodes.len();
+        let (storage, pos) = match order {
+            None => (Storage::Full, (0..nf).collect::<Vec<_>>()),
+            Some(order) => {
+                assert_eq!(order.len(), nf, "one position per free DOF");
+                let mut pos = vec![usize::MAX; nf];
+                for (c, &j) in order.iter().enumerate() {
+                    pos[j] = c;
+                }
+                assert!(pos.iter().all(|&c| c < nf), "not a permutation");
+                (Storage::Lower, pos)
+            }
+        };
+        let lower = storage == Storage::Lower;
+        // Matrix index of each DOF (None if prescribed).
+        let mat: Vec<Option<usize>> = model.free.iter().map(|f| f.map(|j| pos[j])).collect();
+        // Elements of each matrix column (CSR, in element order).
+        let mut ep = vec![0usize; nf + 1];
+        for e in &model.elements {
+            for &d in &e.dofs {
+                if let Some(c) = mat[d] {
+                    ep[c + 1] += 1;
+                }
+            }
+        }
+        for c in 0..nf {
+            ep[c + 1] += ep[c];
+        }
+        let mut el = vec![0usize; ep[nf]];
+        let mut fill = ep.clone();
+        for (k, e) in model.elements.iter().enumerate() {
+            for &d in &e.dofs {
+                if let Some(c) = mat[d] {
+                    el[fill[c]] = k;
+                    fill[c] += 1;
+                }
+            }
+        }
+        let group = |d: usize| match model.dofs.owner[d] {
+            DofOwner::Node { node, .. } => node,
+            DofOwner::Element { element, .. } => nn + element,
+        };
+        // DOF of each matrix column.
+        let mut dof_of = vec![0usize; nf];
+        for (d, c) in mat.iter().enumerate() {
+            if let Some(c) = c {
+                dof_of[*c] = d;
+            }
+        }
+        // rep[c]: the first column with the same group and element list as column c; column c
+        // stores rep's row list from index shift[c] on.
+        let mut first_of_group = vec![usize::MAX; nn + ne];
+        let mut rep = vec![0usize; nf];
+        let mut shift = vec![0usize; nf];
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        let mut row_idx: Vec<usize> = Vec::new();
+        let mut mark = vec![usize::MAX; nf];
+        col_ptr.push(0);
+        for c in 0..nf {
+            let g = group(dof_of[c]);
+            let r = first_of_group[g];
+            if r != usize::MAX && el[ep[r]..ep[r + 1]] == el[ep[c]..ep[c + 1]] {
+                rep[c] = r;
+                let (a, b) = (col_ptr[r], col_ptr[r + 1]);
+                let s = if lower {
+                    // rep's list holds the rows ≥ r, c > r among them.
+                    row_idx[a..b].partition_point(|&i| i < c)
+                } else {
+                    0
+                };
+                shift[c] = s;
+                row_idx.extend_from_within(a + s..b);
+            } else {
+                if r == usize::MAX {
+                    first_of_group[g] = c;
+                }
+                rep[c] = c;
+                let first = row_idx.len();
+                for &k in &el[ep[c]..ep[c + 1]] {
+                    for &di in &model.elements[k].dofs {
+                        if let Some(i) = mat[di]
+                            && mark[i] != c
+                            && (!lower || i >= c)
+                        {
+                            mark[i] = c;
+                            row_idx.push(i);
+                        }
+                    }
+                }
+                row_idx[first..].sort_unstable();
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let mut map = vec![u32::MAX; ne * nd * nd];
+        let mut offsets = vec![0usize; nd * nd];
+        let mut seen: Vec<(usize, usize)> = Vec::with_capacity(nd);
+        for (k, e) in model.elements.iter().enumerate() {
+            seen.clear();
+            let m = &mut map[k * nd * nd..(k + 1) * nd * nd];
+            for (jl, &dj) in e.dofs.iter().enumerate() {
+                let Some(c) = mat[dj] else { continue };
+                let r = rep[c];
+                // Offsets of the element's rows in the (shared) row list of column r.
+                let slot = match seen.iter().find(|s| s.0 == r) {
+                    Some(s) => s.1,
+                    None => {
+                        let slot = seen.len();
+                        let col = &row_idx[col_ptr[r]..col_ptr[r + 1]];
+                        for (il, &di) in e.dofs.iter().enumerate() {
+                            if let Some(i) = mat[di] {
+                                offsets[slot * nd + il] = match col.binary_search(&i) {
+                                    Ok(o) => o,
+                                    Err(_) => {
+                                        debug_assert!(lower && i < r, "in pattern");
+                                        usize::MAX
+                                    }
+                                };
+                            }
+                        }
+                        seen.push((r, slot));
+                        slot
+                    }
+                };
+                for (il, &di) in e.dofs.iter().enumerate() {
+                    if let Some(i) = mat[di] {
+                        m[il * nd + jl] = if lower && i < c {
+                            MIRRORED
+                        } else {
+                            (col_ptr[c] + offsets[slot * nd + il] - shift[c]) as u32
+                        };
+                    }
+                }
+            }
+        }
+        Pattern {
+            col_ptr,
+            row_idx,
+            map,
+            nd,
+            storage,
+            pos,
+        }
+    }
 }
 
 fn shape_of(kind: CellKind) -> Option<Shape> {
@@ -391,9 +606,9 @@ impl Model {
         Self::new_timed(mesh, etype, formulation, bc).map(|(m, _)| m)
     }
 
-    /// [`Self::new`] with the wall times of its two stages: the model proper (cell checks,
-    /// DOF numbering, Dirichlet data, reference loads) and the sparsity pattern with the
-    /// element scatter maps.
+    /// [`Self::new`] with its wall time (cell checks, DOF numbering, Dirichlet data, reference
+    /// loads). The sparsity pattern is the solver's ([`Pattern::new`]): its storage depends
+    /// on the factorization the material's tangent allows.
     pub fn new_timed(
         mesh: Mesh,
         etype: ElementType,
@@ -727,21 +942,12 @@ impl Model {
             f_ref: Vec::new(),
             f_fixed: Vec::new(),
             reaction_groups,
-            pattern: Pattern {
-                col_ptr: Vec::new(),
-                row_idx: Vec::new(),
-                map: Vec::new(),
-                nd: 0,
-            },
             mesh,
         };
         model.f_ref = model.reference_loads(&bc.loads)?;
         model.f_fixed = model.reference_loads(&bc.constant_loads)?;
-        let t1 = std::time::Instant::now();
-        model.pattern = model.build_pattern();
         let times = ModelTimes {
-            build_s: (t1 - t0).as_secs_f64(),
-            pattern_s: t1.elapsed().as_secs_f64(),
+            build_s: t0.elapsed().as_secs_f64(),
         };
         Ok((model, times))
     }
@@ -768,121 +974,6 @@ impl Model {
     /// Local DOF count of an element.
     pub fn nd(&self) -> usize {
         self.dofs.fields.iter().map(FieldDef::local_dofs).sum()
-    }
-
-    /// The CSC pattern of K_ff (rows sorted) and the element scatter maps. Column j holds
-    /// the free DOFs of the elements that contain DOF j; DOFs of one node (or one element)
-    /// contained in the same elements share that row list, so it is merged and sorted once per
-    /// such group and copied, and each element locates its rows once per group.
-    fn build_pattern(&self) -> Pattern {
-        let nd = self.nd();
-        let nf = self.n_free;
-        let ne = self.elements.len();
-        let nn = self.nodes.len();
-        // Elements of each free DOF (CSR, in element order).
-        let mut ep = vec![0usize; nf + 1];
-        for e in &self.elements {
-            for &d in &e.dofs {
-                if let Some(j) = self.free[d] {
-                    ep[j + 1] += 1;
-                }
-            }
-        }
-        for j in 0..nf {
-            ep[j + 1] += ep[j];
-        }
-        let mut el = vec![0usize; ep[nf]];
-        let mut fill = ep.clone();
-        for (k, e) in self.elements.iter().enumerate() {
-            for &d in &e.dofs {
-                if let Some(j) = self.free[d] {
-                    el[fill[j]] = k;
-                    fill[j] += 1;
-                }
-            }
-        }
-        let group = |d: usize| match self.dofs.owner[d] {
-            DofOwner::Node { node, .. } => node,
-            DofOwner::Element { element, .. } => nn + element,
-        };
-        let mut free_dof = vec![0usize; nf];
-        for (d, f) in self.free.iter().enumerate() {
-            if let Some(j) = f {
-                free_dof[*j] = d;
-            }
-        }
-        // rep[j]: the first column with the same group and element list as column j.
-        let mut first_of_group = vec![usize::MAX; nn + ne];
-        let mut rep = vec![0usize; nf];
-        let mut col_ptr = Vec::with_capacity(nf + 1);
-        let mut row_idx: Vec<usize> = Vec::new();
-        let mut mark = vec![usize::MAX; nf];
-        col_ptr.push(0);
-        for j in 0..nf {
-            let g = group(free_dof[j]);
-            let r = first_of_group[g];
-            if r != usize::MAX && el[ep[r]..ep[r + 1]] == el[ep[j]..ep[j + 1]] {
-                rep[j] = r;
-                let (a, b) = (col_ptr[r], col_ptr[r + 1]);
-                row_idx.extend_from_within(a..b);
-            } else {
-                if r == usize::MAX {
-                    first_of_group[g] = j;
-                }
-                rep[j] = j;
-                let first = row_idx.len();
-                for &k in &el[ep[j]..ep[j + 1]] {
-                    for &di in &self.elements[k].dofs {
-                        if let Some(i) = self.free[di]
-                            && mark[i] != j
-                        {
-                            mark[i] = j;
-                            row_idx.push(i);
-                        }
-                    }
-                }
-                row_idx[first..].sort_unstable();
-            }
-            col_ptr.push(row_idx.len());
-        }
-        let mut map = vec![u32::MAX; ne * nd * nd];
-        let mut offsets = vec![0usize; nd * nd];
-        let mut seen: Vec<(usize, usize)> = Vec::with_capacity(nd);
-        for (k, e) in self.elements.iter().enumerate() {
-            seen.clear();
-            let m = &mut map[k * nd * nd..(k + 1) * nd * nd];
-            for (jl, &dj) in e.dofs.iter().enumerate() {
-                let Some(j) = self.free[dj] else { continue };
-                let r = rep[j];
-                // Offsets of the element's rows in the (shared) row list of column r.
-                let slot = match seen.iter().find(|s| s.0 == r) {
-                    Some(s) => s.1,
-                    None => {
-                        let slot = seen.len();
-                        let col = &row_idx[col_ptr[r]..col_ptr[r + 1]];
-                        for (il, &di) in e.dofs.iter().enumerate() {
-                            if let Some(i) = self.free[di] {
-                                offsets[slot * nd + il] =
-                                    col.binary_search(&i).expect("in pattern");
-                            }
-                        }
-                        seen.push((r, slot));
-                        slot
-                    }
-                };
-                for (il, &di) in e.dofs.iter().enumerate() {
-                    if self.free[di].is_some() {
-                        m[il * nd + jl] = (col_ptr[j] + offsets[slot * nd + il]) as u32;
-                    }
-                }
-            }
-        }
-        Pattern {
-            col_ptr,
-            row_idx,
-            map,
-            nd,
-        }
     }
 
     /// The reference external force vector (λ = 1) of `loads`.
@@ -1357,9 +1448,11 @@ fn group_list(mesh: &Mesh) -> String {
 /// What an assembly pass produces.
 #[derive(Debug, Clone)]
 pub struct Assembled {
+    /// The pattern K_ff is assembled into.
+    pub pattern: Pattern,
     /// Internal forces, all DOFs.
     pub f_int: Vec<f64>,
-    /// Values of K_ff in the model's pattern (empty if the matrix was not requested).
+    /// Values of K_ff in `pattern` (empty if the matrix was not requested).
     pub k_values: Vec<f64>,
     /// K_fd · ū_d (free rows), with ū_d the reference prescribed values.
     pub k_fd_ud: Vec<f64>,
@@ -1375,10 +1468,17 @@ pub struct Assembled {
 }
 
 impl Assembled {
+    /// Buffers for the assembly of `model` into the full pattern ([`Storage::Full`]).
     pub fn new(model: &Model) -> Self {
+        Self::with_pattern(model, Pattern::new(model, None))
+    }
+
+    /// Buffers for the assembly of `model` into `pattern`.
+    pub fn with_pattern(model: &Model, pattern: Pattern) -> Self {
         Assembled {
             f_int: vec![0.0; model.dofs.n_dofs],
-            k_values: vec![0.0; model.pattern.row_idx.len()],
+            k_values: vec![0.0; pattern.row_idx.len()],
+            pattern,
             k_fd_ud: vec![0.0; model.n_free],
             ud_k_df: vec![0.0; model.n_free],
             ud_k_dd_ud: 0.0,
@@ -1624,7 +1724,8 @@ struct ElementOut {
     gram: Vec<f64>,
 }
 
-/// m_aᵀ K_e m_b for a ≤ b of element `e` into `gram` (upper triangle, row by row).
+/// m_aᵀ K_e m_b for a ≤ b of element `e` into `gram` (upper triangle, row by row), as
+/// (K_eᵀ m_a)·m_b.
 fn element_gram(e: &Element, ke: &[f64], modes: &[Vec<f64>], gram: &mut [f64]) {
     let nd = e.dofs.len();
     let k = modes.len();
@@ -1632,18 +1733,24 @@ fn element_gram(e: &Element, ke: &[f64], modes: &[Vec<f64>], gram: &mut [f64]) {
     for (a, m) in modes.iter().enumerate() {
         gather(e, m, &mut me[a][..nd]);
     }
-    // K_e m_b once per mode, then the dot products.
+    // K_eᵀ m_b once per mode (row axpys, contiguous), then the dot products.
     let mut km = [[0.0; MAX_DOFS]; MAX_MODES];
     for i in 0..nd {
         let row = &ke[i * nd..(i + 1) * nd];
         for b in 0..k {
-            km[b][i] = row.iter().zip(&me[b][..nd]).map(|(x, y)| x * y).sum();
+            let mi = me[b][i];
+            if mi == 0.0 {
+                continue;
+            }
+            for (y, x) in km[b][..nd].iter_mut().zip(row) {
+                *y += x * mi;
+            }
         }
     }
     let mut c = 0;
     for a in 0..k {
         for bb in a..k {
-            gram[c] = (0..nd).map(|i| me[a][i] * km[bb][i]).sum();
+            gram[c] = (0..nd).map(|i| km[a][i] * me[bb][i]).sum();
             c += 1;
         }
     }
@@ -1686,6 +1793,9 @@ fn element_kernel<M: Material>(
     out.error = None;
     let ngp = model.rule.len();
     let bbar = bbar_operator(model, k, xs);
+    // The mixed constraint terms are added to the full element matrix point by point.
+    let symmetric =
+        with_k && material.symmetric_tangent() && bbar.as_ref().is_none_or(|b| b.mixed.is_none());
     for q in 0..ngp {
         let pd = match element::eval_point(&model.etype, xs, model.rule.points[q], e.id, scale) {
             Ok(p) => p,
@@ -1731,35 +1841,57 @@ fn element_kernel<M: Material>(
         let dw = model.rule.weights[q] * pd.det_j;
         out.energy += r.energy_density * dw;
         b_matrix(model, &pd, bbar.as_ref(), &mut b[..ns * nd]);
-        for j in 0..nd {
-            let mut acc = 0.0;
-            for i in 0..ns {
-                acc += b[i * nd + j] * (weights[i] * r.stress[i]);
+        // f_e += Bᵀ W σ dw, row by row of B (contiguous, vectorizable).
+        for i in 0..ns {
+            let si = weights[i] * r.stress[i] * dw;
+            if si == 0.0 {
+                continue;
             }
-            out.fe[j] += acc * dw;
+            for (f, bij) in out.fe[..nd].iter_mut().zip(&b[i * nd..(i + 1) * nd]) {
+                *f += bij * si;
+            }
         }
         if with_k {
-            // CB = W C · B (ns × nd, W the work weights), then K += Bᵀ CB dw.
+            // CB = W C · B (ns × nd, W the work weights) as axpys over the rows of B (dense:
+            // the contiguous rows vectorize, which beats skipping B's zeros), then
+            // K += Bᵀ CB dw over the nonzero rows of each column of B only (2 of the 6 rows
+            // for a displacement DOF, 4 for φ).
+            cb[..ns * nd].iter_mut().for_each(|x| *x = 0.0);
             for i in 0..ns {
-                for j in 0..nd {
-                    let mut acc = 0.0;
-                    for l in 0..ns {
-                        acc += r.tangent[i * ns + l] * b[l * nd + j];
-                    }
-                    cb[i * nd + j] = weights[i] * acc;
-                }
-            }
-            for i in 0..nd {
+                let (cbi, ci) = (
+                    &mut cb[i * nd..(i + 1) * nd],
+                    &r.tangent[i * ns..(i + 1) * ns],
+                );
                 for l in 0..ns {
-                    let bli = b[l * nd + i];
-                    if bli == 0.0 {
+                    let c = weights[i] * ci[l];
+                    if c == 0.0 {
                         continue;
                     }
-                    let f = bli * dw;
-                    let row = &mut out.ke[i * nd..(i + 1) * nd];
-                    let cbl = &cb[l * nd..(l + 1) * nd];
-                    for j in 0..nd {
-                        row[j] += f * cbl[j];
+                    for (x, bl) in cbi.iter_mut().zip(&b[l * nd..(l + 1) * nd]) {
+                        *x += c * bl;
+                    }
+                }
+            }
+            let mut nzr = [[0u8; MAX_STRAIN]; MAX_DOFS];
+            let mut nzc = [0u8; MAX_DOFS];
+            for l in 0..ns {
+                for (j, bl) in b[l * nd..(l + 1) * nd].iter().enumerate() {
+                    if *bl != 0.0 {
+                        nzr[j][nzc[j] as usize] = l as u8;
+                        nzc[j] += 1;
+                    }
+                }
+            }
+            // A symmetric tangent needs the upper triangle only (mirrored after the loop).
+            for i in 0..nd {
+                let j0 = if symmetric { i } else { 0 };
+                for &l in &nzr[i][..nzc[i] as usize] {
+                    let l = l as usize;
+                    let f = b[l * nd + i] * dw;
+                    let row = &mut out.ke[i * nd + j0..(i + 1) * nd];
+                    let cbl = &cb[l * nd + j0..(l + 1) * nd];
+                    for (kv, c) in row.iter_mut().zip(cbl) {
+                        *kv += f * c;
                     }
                 }
             }
@@ -1773,6 +1905,13 @@ fn element_kernel<M: Material>(
                 &mut out.fe,
                 with_k.then_some(&mut out.ke[..]),
             );
+        }
+    }
+    if symmetric {
+        for i in 0..nd {
+            for j in i + 1..nd {
+                out.ke[j * nd + i] = out.ke[i * nd + j];
+            }
         }
     }
 }
@@ -1816,8 +1955,8 @@ pub fn assemble_with_modes<M: Material>(
     let ngp = model.rule.len();
     out.f_int.iter_mut().for_each(|x| *x = 0.0);
     if with_k {
-        if out.k_values.len() != model.pattern.row_idx.len() {
-            out.k_values = vec![0.0; model.pattern.row_idx.len()];
+        if out.k_values.len() != out.pattern.row_idx.len() {
+            out.k_values = vec![0.0; out.pattern.row_idx.len()];
         }
         out.k_values.iter_mut().for_each(|x| *x = 0.0);
         out.k_fd_ud.iter_mut().for_each(|x| *x = 0.0);
@@ -1882,12 +2021,15 @@ pub fn assemble_with_modes<M: Material>(
                 out.f_int[d] += buf.fe[l];
             }
             if with_k {
-                let map = &model.pattern.map[(start + i) * nd * nd..(start + i + 1) * nd * nd];
+                let map = &out.pattern.map[(start + i) * nd * nd..(start + i + 1) * nd * nd];
                 for il in 0..nd {
                     out.diag_scale = out.diag_scale.max(buf.ke[il * nd + il].abs());
                     let fi = model.free[e.dofs[il]];
                     for jl in 0..nd {
                         let pos = map[il * nd + jl];
+                        if pos == MIRRORED {
+                            continue;
+                        }
                         if pos != u32::MAX {
                             out.k_values[pos as usize] += buf.ke[il * nd + jl];
                         } else if let Some(fi) = fi {

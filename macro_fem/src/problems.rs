@@ -143,11 +143,11 @@ pub fn solve_linear_with<M: Material>(
     let lin = &s.lin;
     let stages = StageTimes {
         model_s: mt.build_s,
-        pattern_s: mt.pattern_s,
+        pattern_s: s.pattern_s,
         analysis_s: lin.analysis_s,
         factor_s: lin.factor_s,
         solve_s: lin.solve_s,
-        assembly_s: dt - lin.analysis_s - lin.factor_s - lin.solve_s,
+        assembly_s: dt - s.pattern_s - lin.analysis_s - lin.factor_s - lin.solve_s,
     };
     let mut sol = collect(&s, &model);
     sol.scalars = post(&s, &model);

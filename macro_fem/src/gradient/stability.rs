@@ -40,7 +40,7 @@ pub fn dense_tangent<M: Material>(model: &Model, material: &M) -> Result<DMatrix
     assembly::assemble(model, material, &u, &committed, &mut trial, true, &mut asm)
         .map_err(|f| FemError::Input(f.message))?;
     let n = model.n_free;
-    let p = &model.pattern;
+    let p = &asm.pattern;
     let mut k = DMatrix::zeros(n, n);
     for j in 0..n {
         for q in p.col_ptr[j]..p.col_ptr[j + 1] {

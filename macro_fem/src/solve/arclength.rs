@@ -317,7 +317,7 @@ impl<M: Material> Solver<'_, M> {
         let merit = |rel: f64, g: f64| rel * rel + (g / dtau).powi(2);
         let (mut rel, mut g) = eval(self, &du, dlam, &mut uf, &mut u, &mut r)?;
         let mut last_inc = f64::INFINITY;
-        let p = &model.pattern;
+        let mut kt = vec![0.0; n];
         let mut step_u = vec![0.0; n];
         let mut trial_u = vec![0.0; n];
         for it in 0..=self.options.max_iterations {
@@ -337,12 +337,11 @@ impl<M: Material> Solver<'_, M> {
             self.factor_valid = false;
             self.factorize()?;
             // ∂g/∂u_f and ∂g/∂λ at the iterate (module docs).
+            self.asm
+                .pattern
+                .mul_transpose(&self.asm.k_values, &uf0, &mut kt);
             for j in 0..n {
-                let mut kt = 0.0;
-                for k in p.col_ptr[j]..p.col_ptr[j + 1] {
-                    kt += self.asm.k_values[k] * uf0[p.row_idx[k]];
-                }
-                gu[j] = 0.5 * (f0_free[j] - kt - lam0 * self.asm.ud_k_df[j]);
+                gu[j] = 0.5 * (f0_free[j] - kt[j] - lam0 * self.asm.ud_k_df[j]);
             }
             let gl = 0.5
                 * (f0_ud

@@ -2,8 +2,12 @@
 //! pivoting otherwise. The symbolic analysis (ordering, elimination tree, supernodes) is done
 //! once per pattern; each Newton iteration refactorizes numerically into the same storage.
 //!
-//! The Cholesky fill-reducing ordering is chosen by [`Ordering`] (AMD, or nested dissection
-//! of the node graph, [`super::ordering`]).
+//! The FE solver orders the unknowns itself (node-graph AMD or nested dissection,
+//! [`super::ordering`]) and assembles the lower triangle of K_ff directly in that elimination
+//! order ([`LinearSolver::cholesky_ordered`], `assembly::Storage::Lower`), so the numeric
+//! factorization reads the assembled values in place. [`LinearSolver::with_ordering`] takes a
+//! full pattern in any numbering and orders it ([`Ordering`]): LU, and Cholesky for callers
+//! without an elimination order of their own.
 //!
 //! faer runs sequentially here (`Par::Seq`): its parallel kernels are not guaranteed to
 //! round identically on different thread counts, and the element loop already uses the cores.
@@ -67,6 +71,9 @@ pub struct LinearSolver {
     nnz: usize,
     kind: Kind,
     buffer: MemBuffer,
+    /// Pre-ordered Cholesky ([`Self::cholesky_ordered`]): the matrix index of each unknown,
+    /// and the right-hand side in matrix order.
+    pos: Option<(Vec<usize>, Vec<f64>)>,
     factored: bool,
     /// Number of numeric factorizations done.
     pub factorizations: usize,
@@ -158,10 +165,77 @@ impl LinearSolver {
             nnz: row_idx.len(),
             kind,
             buffer: MemBuffer::new(req),
+            pos: None,
             factored: false,
             factorizations: 0,
             stats,
             analysis_s: t0.elapsed().as_secs_f64(),
+            factor_s: 0.0,
+            solve_s: 0.0,
+        })
+    }
+
+    /// Cholesky of a matrix stored as its lower triangle already in elimination order
+    /// (`col_ptr`, `row_idx`: rows sorted, row ≥ column), unknown i of the caller's
+    /// numbering at row and column `pos[i]`. The factorization then reads the values in
+    /// place (no permuted copy per factorization); [`Self::solve_in_place`] takes and returns
+    /// vectors in the caller's numbering. `analysis_s` includes `ordering_s`, the wall time
+    /// the caller spent on the ordering.
+    pub fn cholesky_ordered(
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        pos: Vec<usize>,
+        ordering_s: f64,
+    ) -> Result<Self, FactorError> {
+        let t0 = std::time::Instant::now();
+        let n = pos.len();
+        // faer's symbolic analysis without a permutation reads the upper triangle whatever
+        // side it is told (it converts only permuted input); its numeric supernodal
+        // factorization reads the lower one in place. So the analysis gets the transposed
+        // pattern, built once.
+        let mut up_ptr = vec![0usize; n + 1];
+        for &r in row_idx {
+            up_ptr[r + 1] += 1;
+        }
+        for c in 0..n {
+            up_ptr[c + 1] += up_ptr[c];
+        }
+        let mut up_idx = vec![0usize; row_idx.len()];
+        let mut next = up_ptr.clone();
+        for c in 0..n {
+            for &r in &row_idx[col_ptr[c]..col_ptr[c + 1]] {
+                up_idx[next[r]] = c;
+                next[r] += 1;
+            }
+        }
+        drop(next);
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &up_ptr, None, &up_idx);
+        let fail = |e: faer::sparse::FaerError| FactorError(format!("symbolic analysis: {e:?}"));
+        let s = cholesky::factorize_symbolic_cholesky(
+            sym,
+            Side::Upper,
+            cholesky::SymmetricOrdering::Identity,
+            Default::default(),
+        )
+        .map_err(fail)?;
+        let stats = Some(FactorStats::of(&s));
+        let req = s
+            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+            .or(s.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let values = vec![0.0; s.len_val()];
+        Ok(LinearSolver {
+            n,
+            nnz: row_idx.len(),
+            kind: Kind::Llt {
+                symbolic: s,
+                values,
+            },
+            buffer: MemBuffer::new(req),
+            pos: Some((pos, vec![0.0; n])),
+            factored: false,
+            factorizations: 0,
+            stats,
+            analysis_s: ordering_s + t0.elapsed().as_secs_f64(),
             factor_s: 0.0,
             solve_s: 0.0,
         })
@@ -228,16 +302,33 @@ impl LinearSolver {
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         assert!(self.factored, "solve before factorization");
         let t0 = std::time::Instant::now();
-        let stack = MemStack::new(&mut self.buffer);
-        let x = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
-        match &self.kind {
-            Kind::Llt { symbolic, values } => {
-                LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, x, Par::Seq, stack)
+        match &mut self.pos {
+            Some((pos, xp)) => {
+                for (i, &p) in pos.iter().enumerate() {
+                    xp[p] = rhs[i];
+                }
+                solve_raw(&self.kind, &mut self.buffer, xp);
+                for (i, &p) in pos.iter().enumerate() {
+                    rhs[i] = xp[p];
+                }
             }
-            Kind::Lu { symbolic, numeric } => LuRef::new_unchecked(symbolic, numeric)
-                .solve_in_place_with_conj(Conj::No, x, Par::Seq, stack),
+            None => solve_raw(&self.kind, &mut self.buffer, rhs),
         }
         self.solve_s += t0.elapsed().as_secs_f64();
+    }
+}
+
+/// The triangular solves of a factorization, in its own numbering.
+fn solve_raw(kind: &Kind, buffer: &mut MemBuffer, rhs: &mut [f64]) {
+    let n = rhs.len();
+    let stack = MemStack::new(buffer);
+    let x = MatMut::from_column_major_slice_mut(rhs, n, 1);
+    match kind {
+        Kind::Llt { symbolic, values } => {
+            LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, x, Par::Seq, stack)
+        }
+        Kind::Lu { symbolic, numeric } => LuRef::new_unchecked(symbolic, numeric)
+            .solve_in_place_with_conj(Conj::No, x, Par::Seq, stack),
     }
 }
 

@@ -11,7 +11,7 @@ pub mod linear;
 pub mod newton;
 pub mod ordering;
 
-use crate::assembly::{self, Assembled, GaussFailure, Model};
+use crate::assembly::{self, Assembled, GaussFailure, Model, Pattern};
 use crate::error::FemError;
 use crate::material::{GaussPointId, Material};
 use linear::{LinearSolver, Ordering};
@@ -37,9 +37,10 @@ pub struct SolverOptions {
 /// Fill-reducing ordering of the node graph for the Cholesky factorization.
 ///
 /// AMD is the default: on the plate-with-hole meshes (n = 64, 1 thread) the nested dissection
-/// gives 25 % fewer factor flops for Q9/Q4 but no faster numeric factorization (its large
-/// separator fronts run no faster in faer's supernodal kernel than AMD's smaller ones), 7 %
-/// more flops for T6/T3, and costs more to compute (`ordering::BlockGraph::nested_dissection`).
+/// gives 25 % fewer factor flops for Q9/Q4 (7.9e9 against 10.5e9) but a numeric factorization
+/// only ~6 % faster (its large separator fronts run no faster in faer's supernodal kernel than
+/// AMD's smaller ones), 7 % more flops for T6/T3, and costs ~0.15 s more to compute
+/// (`ordering::BlockGraph::nested_dissection`), so it gains nothing in total.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FillOrdering {
     /// Approximate minimum degree on the node graph.
@@ -146,6 +147,8 @@ pub struct Solver<'a, M: Material> {
     pub preload: f64,
     pub(crate) lin: LinearSolver,
     pub(crate) asm: Assembled,
+    /// Wall time of the sparsity pattern and the element scatter maps (s).
+    pub pattern_s: f64,
     /// Factorization valid for the current tangent (linear materials keep it).
     pub(crate) factor_valid: bool,
     pub reports: Vec<StepReport>,
@@ -239,22 +242,48 @@ impl<'a, M: Material> Solver<'a, M> {
                 };
             }
         }
-        let lin = LinearSolver::with_ordering(
-            model.n_free,
-            &model.pattern.col_ptr,
-            &model.pattern.row_idx,
-            // A multiplier field makes the system indefinite: LU with pivoting.
-            material.symmetric_tangent() && !model.is_saddle_point(),
-            match ordering {
-                FillOrdering::Amd => Ordering::BlockAmd { block: &block },
-                FillOrdering::NestedDissection => Ordering::BlockNestedDissection {
-                    block: &block,
-                    x: &bx,
-                    leaf: linear::ND_LEAF,
-                },
-            },
-        )
-        .map_err(|e| FemError::Input(e.0))?;
+        // A multiplier field makes the system indefinite: LU with pivoting.
+        let cholesky = material.symmetric_tangent() && !model.is_saddle_point();
+        let t_pattern = std::time::Instant::now();
+        let (pattern, lin, pattern_s) = if cholesky {
+            // The elimination order from the node graph of the element cliques, then the
+            // pattern as the lower triangle in that order (`assembly::Storage::Lower`).
+            let t0 = std::time::Instant::now();
+            let mut cp = Vec::with_capacity(model.elements.len() + 1);
+            let mut ci = Vec::with_capacity(model.elements.len() * model.nd());
+            cp.push(0);
+            for e in &model.elements {
+                ci.extend(e.dofs.iter().filter_map(|&d| model.free[d]));
+                cp.push(ci.len());
+            }
+            let g = ordering::BlockGraph::from_cliques(&block, &cp, &ci);
+            let order = match ordering {
+                FillOrdering::Amd => g.amd(),
+                FillOrdering::NestedDissection => g.nested_dissection(&bx, linear::ND_LEAF),
+            }
+            .map_err(|e| FemError::Input(format!("fill-reducing ordering: {e:?}")))?;
+            let (fwd, inv) = g.expand(&order);
+            let ordering_s = t0.elapsed().as_secs_f64();
+            let t1 = std::time::Instant::now();
+            let pattern = Pattern::new(model, Some(&fwd));
+            let pattern_s = t1.elapsed().as_secs_f64();
+            let lin =
+                LinearSolver::cholesky_ordered(&pattern.col_ptr, &pattern.row_idx, inv, ordering_s)
+                    .map_err(|e| FemError::Input(e.0))?;
+            (pattern, lin, pattern_s)
+        } else {
+            let pattern = Pattern::new(model, None);
+            let pattern_s = t_pattern.elapsed().as_secs_f64();
+            let lin = LinearSolver::with_ordering(
+                model.n_free,
+                &pattern.col_ptr,
+                &pattern.row_idx,
+                false,
+                Ordering::Amd,
+            )
+            .map_err(|e| FemError::Input(e.0))?;
+            (pattern, lin, pattern_s)
+        };
         let mut s = Solver {
             model,
             material,
@@ -265,7 +294,8 @@ impl<'a, M: Material> Solver<'a, M> {
             lambda: 0.0,
             preload: if model.has_constant_part() { 0.0 } else { 1.0 },
             lin,
-            asm: Assembled::new(model),
+            asm: Assembled::with_pattern(model, pattern),
+            pattern_s,
             factor_valid: false,
             reports: Vec::new(),
             f_int: vec![0.0; model.dofs.n_dofs],
@@ -406,7 +436,7 @@ impl<'a, M: Material> Solver<'a, M> {
     /// Refuses free DOFs without stiffness (e.g. φ with N = 0 and l_b = 0), from the tangent
     /// of the last assembly.
     fn check_stiffness(&self) -> Result<(), FemError> {
-        let p = &self.model.pattern;
+        let p = &self.asm.pattern;
         let scale = self.asm.diag_scale.max(1e-300);
         for (dof, j) in self.model.free.iter().enumerate() {
             // Multipliers have no stiffness of their own (zero diagonal by construction).
@@ -414,11 +444,7 @@ impl<'a, M: Material> Solver<'a, M> {
             if self.model.dofs.is_multiplier(dof) {
                 continue;
             }
-            let col = &p.row_idx[p.col_ptr[j]..p.col_ptr[j + 1]];
-            let d = col
-                .binary_search(&j)
-                .map(|k| self.asm.k_values[p.col_ptr[j] + k])
-                .unwrap_or(0.0);
+            let d = p.diagonal(j).map_or(0.0, |k| self.asm.k_values[k]);
             if d.abs() <= 1e-13 * scale {
                 let (node, comp) = self.describe_dof(dof);
                 return Err(FemError::Input(format!(
@@ -533,7 +559,7 @@ impl<'a, M: Material> Solver<'a, M> {
         if self.factor_valid && self.material.is_linear() {
             return Ok(());
         }
-        let p = &self.model.pattern;
+        let p = &self.asm.pattern;
         self.lin
             .factorize(&p.col_ptr, &p.row_idx, &self.asm.k_values)
             .map_err(|e| AttemptFailure {

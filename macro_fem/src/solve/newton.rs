@@ -187,12 +187,13 @@ impl<M: Material> Solver<'_, M> {
                 return Ok(PathEnd::MaxSteps);
             }
             let remaining = lam_end - self.lambda;
-            let step = if dl.abs() >= remaining.abs() {
-                remaining
+            // A step that reaches the end (to the loop's tolerance) lands on it exactly, so
+            // that the path ends at λ_end whatever the sequence of increments summed to.
+            let lam = if dl.abs() >= remaining.abs() || (remaining - dl).abs() <= tol {
+                lam_end
             } else {
-                dl
+                self.lambda + dl
             };
-            let lam = self.lambda + step;
             match self.attempt(lam) {
                 Ok((u, mut rep)) => {
                     rep.cutbacks = cut;

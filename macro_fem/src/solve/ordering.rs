@@ -77,6 +77,82 @@ impl BlockGraph {
         }
     }
 
+    /// The block graph of the sum of element matrices: unknown i in block `block[i]` (blocks
+    /// numbered 0..n_blocks without gaps), element k coupling the unknowns
+    /// `clique_idx[clique_ptr[k]..clique_ptr[k + 1]]` with each other. The same graph as
+    /// [`Self::new`] of the assembled pattern, built without it: each block visits the
+    /// elements of its unknowns, (unknowns per block)² less work than the unknowns' pattern.
+    pub fn from_cliques(block: &[usize], clique_ptr: &[usize], clique_idx: &[usize]) -> Self {
+        let n = block.len();
+        let nb = block.iter().map(|&b| b + 1).max().unwrap_or(0);
+        let ne = clique_ptr.len() - 1;
+        let mut start = vec![0usize; nb + 1];
+        for &b in block {
+            start[b + 1] += 1;
+        }
+        for b in 0..nb {
+            start[b + 1] += start[b];
+        }
+        let mut members = vec![0usize; n];
+        let mut next = start.clone();
+        for (i, &b) in block.iter().enumerate() {
+            members[next[b]] = i;
+            next[b] += 1;
+        }
+        // Elements of each block (CSR; an element once per block).
+        let mut mark = vec![usize::MAX; nb];
+        let mut ep = vec![0usize; nb + 1];
+        for k in 0..ne {
+            for &i in &clique_idx[clique_ptr[k]..clique_ptr[k + 1]] {
+                let b = block[i];
+                if mark[b] != k {
+                    mark[b] = k;
+                    ep[b + 1] += 1;
+                }
+            }
+        }
+        for b in 0..nb {
+            ep[b + 1] += ep[b];
+        }
+        let mut el = vec![0usize; ep[nb]];
+        let mut fill = ep.clone();
+        mark.iter_mut().for_each(|m| *m = usize::MAX);
+        for k in 0..ne {
+            for &i in &clique_idx[clique_ptr[k]..clique_ptr[k + 1]] {
+                let b = block[i];
+                if mark[b] != k {
+                    mark[b] = k;
+                    el[fill[b]] = k;
+                    fill[b] += 1;
+                }
+            }
+        }
+        mark.iter_mut().for_each(|m| *m = usize::MAX);
+        let mut ptr = Vec::with_capacity(nb + 1);
+        let mut idx = Vec::with_capacity(ep[nb] * 4);
+        ptr.push(0);
+        for b in 0..nb {
+            let first = idx.len();
+            for &k in &el[ep[b]..ep[b + 1]] {
+                for &i in &clique_idx[clique_ptr[k]..clique_ptr[k + 1]] {
+                    let bi = block[i];
+                    if mark[bi] != b {
+                        mark[bi] = b;
+                        idx.push(bi);
+                    }
+                }
+            }
+            idx[first..].sort_unstable();
+            ptr.push(idx.len());
+        }
+        BlockGraph {
+            start,
+            members,
+            ptr,
+            idx,
+        }
+    }
+
     /// Number of blocks.
     pub fn len(&self) -> usize {
         self.start.len() - 1
