@@ -2,17 +2,23 @@
 """dolfinx's side of fem_vs_dolfinx.sh, and the table and plot of the comparison.
 
     fem_vs_dolfinx.py dolfinx ELEMENT VARIANT REPEAT MESH...   -> one JSON line per mesh
+    fem_vs_dolfinx.py dolfinx-cholesky ELEMENT VARIANT REPEAT MESH...  (MUMPS LDL^T)
     fem_vs_dolfinx.py report FEDEM.jsonl DOLFINX.jsonl OUT_PREFIX
+
+The reference is dolfinx's usual direct solve (preonly + MUMPS LU); the same problem with
+MUMPS's symmetric factorization (the matrix flagged SPD) is the second, stronger reference,
+reported next to it when its lines are in DOLFINX.jsonl.
 
 Timed scopes (stage for stage):
 
   stage                         dolfinx (timed)                     fedem (timed)
-  sparsity pattern              in assemble_matrix                   pattern + scatter maps
-  ordering / symbolic           MUMPS analysis (in ksp.solve)        AMD + symbolic Cholesky
+  sparsity pattern              in assemble_matrix                   lower-triangle pattern in the
+                                                                     elimination order + scatter maps
+  ordering / symbolic           MUMPS analysis (in ksp.solve)        node-graph AMD + symbolic Cholesky
   assembly of K and f, BCs      assemble_matrix, assemble_vector,    K_ff and f (Dirichlet
                                 apply_lifting, set_bc                eliminated), with the
                                                                      rigid-mode/stiffness checks
-  numeric factorization         MUMPS LU                             faer supernodal Cholesky
+  numeric factorization         MUMPS LU (or LDL^T)                  faer supernodal Cholesky
   solve                         MUMPS solve                          triangular solves
   convergence check             -- (residual computed after timer)   one residual assembly
 
@@ -43,7 +49,7 @@ def scf_exact(element):
     return scf_closed_form(0.3, 0.5 if micro else 0.0, 0.216 / 1.063 if micro else 0.0, 0.216)
 
 
-def run_dolfinx(element, variant, repeat, meshes):
+def run_dolfinx(element, variant, repeat, meshes, factor="lu"):
     from cosserat_ref import ELEMENTS, Problem, material
     from plate_hole import HoleField
     _, _, pphi = ELEMENTS[element]
@@ -66,9 +72,9 @@ def run_dolfinx(element, variant, repeat, meshes):
                 pr.fix_function(g, "uy", lambda x: field(x)[1])
                 if micro:
                     pr.fix_function(g, "phi", lambda x: field(x)[2])
-            pr.solve()
+            pr.solve(factor=factor)
         else:
-            pr.solve(traction={"right": (1.0, 0.0)})
+            pr.solve(traction={"right": (1.0, 0.0)}, factor=factor)
         return pr, a
 
     for path in meshes:
@@ -85,6 +91,7 @@ def run_dolfinx(element, variant, repeat, meshes):
                           "median_s": float(np.median(times)), "min_s": float(min(times)),
                           "max_s": float(max(times)), "assemble_s": float(np.median(asm)),
                           "solve_s": float(np.median(sol)), "jit_s_first_run_excluded": True,
+                          "factor": factor,
                           "scf": scf}), flush=True)
 
 
@@ -95,10 +102,12 @@ def report(fedem_path, dolfinx_path, prefix):
         rows.setdefault((r["element"], r["mesh"]), {})["fedem_" + r["threads"]] = r
     for line in open(dolfinx_path):
         r = json.loads(line)
-        rows.setdefault((r["element"], r["mesh"]), {})["dolfinx"] = r
-    lines = ["Wall times: median (min) of the repeats, seconds; ratio = fedem / dolfinx (median to median, min to min).", "",
-             "| element | mesh | DOFs | SCF | SCF error | dolfinx | fedem 1 thread | ratio | fedem 2 threads | ratio | fedem model build, untimed (1 thread) |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        key = "dolfinx_chol" if r.get("factor") == "cholesky" else "dolfinx"
+        rows.setdefault((r["element"], r["mesh"]), {})[key] = r
+    lines = ["Wall times: median (min) of the repeats, seconds; ratio = fedem / dolfinx (median to median, min to min). "
+             "dolfinx: MUMPS LU (its usual direct solve); dolfinx chol.: MUMPS LDLᵀ of the SPD matrix; ratio chol. = fedem 1 thread / dolfinx chol.", "",
+             "| element | mesh | DOFs | SCF | SCF error | dolfinx | dolfinx chol. | fedem 1 thread | ratio | ratio chol. | fedem 2 threads | ratio | fedem model build, untimed (1 thread) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     stages = ["", "Stages (medians, seconds, 1 thread). dolfinx: assembly (pattern, matrix, vector, lifting, BCs) | MUMPS (analysis, factorization, solve). "
               "fedem: pattern + scatter maps | ordering + symbolic | assembly (+ checks, residual) | numeric Cholesky | solve; factor entries and flops (ordering in brackets).", "",
               "| element | mesh | dolfinx assembly | dolfinx MUMPS | fedem pattern | fedem analysis | fedem assembly | fedem factor | fedem solve | factor nnz | factor flops |",
@@ -112,18 +121,24 @@ def report(fedem_path, dolfinx_path, prefix):
         t = lambda x: f"{x['median_s']:.4f} ({x['min_s']:.4f})"
         q = lambda x: f"{x['median_s'] / d['median_s']:.2f} ({x['min_s'] / d['min_s']:.2f})"
         model = f"{f1['model_s']:.4f}" if "model_s" in f1 else "–"
+        dc = r.get("dolfinx_chol")
+        if dc is not None and abs(dc["scf"] - d["scf"]) > 1e-8 * abs(d["scf"]):
+            raise SystemExit(f"{mesh} {element}: dolfinx Cholesky SCF {dc['scf']} != LU {d['scf']}")
+        tc = t(dc) if dc else "–"
+        qc = f"{f1['median_s'] / dc['median_s']:.2f} ({f1['min_s'] / dc['min_s']:.2f})" if dc else "–"
         lines.append(f"| {element} | {os.path.basename(mesh)} | {d['dofs']} | {d['scf']:.6f} | {err:.2e} | "
-                     f"{t(d)} | {t(f1)} | {q(f1)} | {t(f2)} | {q(f2)} | {model} |")
+                     f"{t(d)} | {tc} | {t(f1)} | {q(f1)} | {qc} | {t(f2)} | {q(f2)} | {model} |")
         if "stages" in f1:
             st = f1["stages"]
             stages.append(f"| {element} | {os.path.basename(mesh)} | {d['assemble_s']:.4f} | {d['solve_s']:.4f} | "
                           f"{st['pattern_s']:.4f} | {st['analysis_s']:.4f} | {st['assembly_s']:.4f} | "
                           f"{st['factor_s']:.4f} | {st['solve_s']:.4f} | {f1['factor_nnz']} | "
                           f"{f1['factor_flops']:.3e} ({f1.get('ordering', '?')}) |")
-        s = series.setdefault(element, {"dofs": [], "err": [], "dolfinx": [], "fedem_1": [], "fedem_2": []})
+        s = series.setdefault(element, {"dofs": [], "err": [], "dolfinx": [], "dolfinx_chol": [], "fedem_1": [], "fedem_2": []})
         s["dofs"].append(d["dofs"])
         s["err"].append(err)
         s["dolfinx"].append(d["median_s"])
+        s["dolfinx_chol"].append(dc["median_s"] if dc else float("nan"))
         s["fedem_1"].append(f1["median_s"])
         s["fedem_2"].append(f2["median_s"])
     load = os.path.join(os.path.dirname(os.path.abspath(prefix)), "load.txt")
@@ -145,7 +160,8 @@ def report(fedem_path, dolfinx_path, prefix):
         return
     fig, ax = plt.subplots(1, 2, figsize=(12, 5))
     for element, s in series.items():
-        for key, style, label in [("dolfinx", "o-", "dolfinx 0.5.2 (1 process)"),
+        for key, style, label in [("dolfinx", "o-", "dolfinx 0.5.2 (1 process, MUMPS LU)"),
+                                  ("dolfinx_chol", "x-", "dolfinx 0.5.2 (1 process, MUMPS LDLᵀ)"),
                                   ("fedem_1", "s--", "fedem, 1 thread"),
                                   ("fedem_2", "^:", "fedem, 2 threads")]:
             ax[0].loglog(s["dofs"], s[key], style, label=f"{element} {label}")
@@ -164,8 +180,9 @@ def report(fedem_path, dolfinx_path, prefix):
 
 
 if __name__ == "__main__":
-    if sys.argv[1] == "dolfinx":
-        run_dolfinx(sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5:])
+    if sys.argv[1] in ("dolfinx", "dolfinx-cholesky"):
+        run_dolfinx(sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5:],
+                    "cholesky" if sys.argv[1] == "dolfinx-cholesky" else "lu")
     elif sys.argv[1] == "report":
         report(sys.argv[2], sys.argv[3], sys.argv[4])
     else:

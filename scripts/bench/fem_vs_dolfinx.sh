@@ -5,6 +5,7 @@
 # the same element orders (T6/T3 = P2/P1 and Q9/Q4 = Q2/Q1), in one run:
 #   - fedem: `cargo run --release -p macro_fem --example bench_hole`, 1 and 2 rayon threads;
 #   - dolfinx: scripts/bench/fem_vs_dolfinx.py (one process per mesh; JIT warm-up run excluded),
+#     with MUMPS LU (dolfinx's usual direct solve) and MUMPS LDLᵀ (the SPD matrix),
 #     run mesh by mesh back to back with fedem, the load average logged (load.txt);
 #   - table (Markdown), series (JSON) and plot (PNG) of wall time against DOFs and against the
 #     SCF error (the two codes solve the same discrete problem: their SCFs agree to 1e-8,
@@ -40,6 +41,8 @@ for spec in "T6/T3 0" "Q9/Q4 1"; do
     echo "$(date -u +%H:%M:%S) $el $(basename "$m") load $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$OUT/load.txt"
     echo "== $el $(basename "$m"): dolfinx"
     "$PY" "$ROOT/scripts/bench/fem_vs_dolfinx.py" dolfinx "$el" exact "$REPEAT" "$m" | tee -a "$OUT/dolfinx.jsonl"
+    echo "== $el $(basename "$m"): dolfinx, MUMPS Cholesky"
+    "$PY" "$ROOT/scripts/bench/fem_vs_dolfinx.py" dolfinx-cholesky "$el" exact "$REPEAT" "$m" | tee -a "$OUT/dolfinx.jsonl"
     for t in 1 2; do
       echo "== $el $(basename "$m"): fedem, $t thread(s)"
       RAYON_NUM_THREADS=$t "$BIN" --element "$el" --loading exact --repeat "$REPEAT" "$m" | tee -a "$OUT/fedem.jsonl"

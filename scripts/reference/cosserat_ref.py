@@ -240,10 +240,12 @@ class Problem:
         return dofs
 
     # --- solution -------------------------------------------------------------------------
-    def solve(self, traction=None):
+    def solve(self, traction=None, factor="lu"):
         """Assembles and solves a(w, v) = sum of int t . v ds over `traction`
         ({group: (tx, ty)}); returns the solution and the timings. The forms are compiled
-        (JIT) before the timers start."""
+        (JIT) before the timers start. `factor`: MUMPS "lu" (dolfinx's usual direct solve)
+        or "cholesky" (MUMPS LDL^T of the symmetric positive definite matrix: the lifting
+        keeps the assembled matrix symmetric)."""
         w, v = ufl.TrialFunction(self.W), ufl.TestFunction(self.W)
         a = self.energy_density(w, v) * self.dx
         vu, _ = self.split(v)
@@ -269,7 +271,9 @@ class Problem:
         ksp.setOperators(A)
         ksp.setType("preonly")
         pc = ksp.getPC()
-        pc.setType("lu")
+        if factor == "cholesky":
+            A.setOption(PETSc.Mat.Option.SPD, True)
+        pc.setType(factor)
         pc.setFactorSolverType("mumps")
         self.w = fem.Function(self.W)
         ksp.solve(b, self.w.vector)
