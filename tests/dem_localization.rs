@@ -42,8 +42,9 @@
 //! polygons interlock: this sample mobilizes φ ≈ 19° at the peak, sin φ = (σ₁ − σ₃)/(σ₁ + σ₃),
 //! and the Mohr–Coulomb failure plane makes 45° − φ/2 ≈ 35.5° with the major principal
 //! (loading) axis. The band is measured at 38° (its conjugate at 34°). The samples of seeds
-//! 2005, 2006, 2007 (same scene, `--set seed=…`, same measurement) localize at 31°, 34° and
-//! 39°, against 45° − φ/2 = 35.4°, 35.3°, 35.4°: over the four samples the band is at
+//! 2005, 2006, 2007 (same scene, `--set seed=…`, same measurement; the ignored study
+//! `band_angle_over_four_samples`, its table and plot in scripts/bench/results/band_angle_seeds.*)
+//! localize at 31°, 34° and 39°, against 45° − φ/2 = 35.4°, 35.3°, 35.4°: over the four samples the band is at
 //! 35.5° ± 3.7° and the Coulomb angle at 35.4°; two of the four lie outside 45° ± 10°. The
 //! Roscoe inclination 45° − ψ/2 of the post-peak dilatancy ψ (sin ψ = −(ε̇₁ + ε̇₃)/(ε̇₁ − ε̇₃)
 //! of the affine fit of the post-peak displacement increments; printed) is 39°–43°: the bands
@@ -266,10 +267,21 @@ fn dir(tag: &str) -> PathBuf {
     std::env::temp_dir().join(format!("fedem-dem-band-{tag}-{}", std::process::id()))
 }
 
-#[test]
-fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
-    let (d_full, d_peak) = (dir("full"), dir("peak"));
-    let s = run(&d_full, &[]);
+/// One sample's localization, measured as the module docs say.
+struct Localization {
+    post: Band,
+    phi: f64,
+    coulomb: f64,
+    roscoe: f64,
+}
+
+/// Runs the sample (with `--set seed=…` if given) to the end and to its peak and measures the
+/// post-peak band; prints the measurement.
+fn measure(seed: Option<u64>) -> Localization {
+    let tag = seed.map_or("scene".to_string(), |s| s.to_string());
+    let (d_full, d_peak) = (dir(&format!("full-{tag}")), dir(&format!("peak-{tag}")));
+    let seed_set: Vec<String> = seed.map(|s| format!("seed={s}")).into_iter().collect();
+    let s = run(&d_full, &seed_set);
     assert_eq!(s["stopped_by"], "completed", "the run reaches max_strain");
     let curve = d_full.join("curve.csv");
     let y = column(&curve, "y");
@@ -282,7 +294,9 @@ fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
         "the band is measured after the peak: final stress {last} vs peak {s1}"
     );
     let e_peak = s["results"]["strain_at_peak"].as_f64().unwrap();
-    run(&d_peak, &[format!("biaxial.max_strain={e_peak}")]);
+    let mut peak_sets = seed_set.clone();
+    peak_sets.push(format!("biaxial.max_strain={e_peak}"));
+    run(&d_peak, &peak_sets);
     let (peak, fin) = (read_state(&d_peak), read_state(&d_full));
     let d = fin
         .area
@@ -309,16 +323,30 @@ fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
     let top: Vec<(f64, f64)> = rot[..post.set].iter().map(|r| r.1).collect();
     let ((theta_rot, _), _) = best_strip(&top, 4.0);
     eprintln!(
-        "post-peak band {:.0}° to the loading axis ({} of {} in the best strip, median over \
-         directions {}), rotation-based {:.0}°; peak σ₁ = {s1:.3}, σ₃ = {s3:.3}: φ = {phi:.1}°, \
-         Mohr–Coulomb 45° − φ/2 = {coulomb:.1}°; post-peak ψ = {psi:.1}°, Roscoe 45° − ψ/2 = \
-         {roscoe:.1}°; seed sect. 8.5.1: 45° ± 10°",
+        "sample {tag}: post-peak band {:.0}° to the loading axis ({} of {} in the best strip, \
+         median over directions {}), rotation-based {:.0}°; peak σ₁ = {s1:.3}, σ₃ = {s3:.3}: \
+         φ = {phi:.1}°, Mohr–Coulomb 45° − φ/2 = {coulomb:.1}°; post-peak ψ = {psi:.1}°, Roscoe \
+         45° − ψ/2 = {roscoe:.1}°; seed sect. 8.5.1: 45° ± 10°",
         post.to_axis,
         post.count,
         post.set,
         post.typical,
         (90.0 - theta_rot).abs()
     );
+    for p in [&d_full, &d_peak] {
+        let _ = std::fs::remove_dir_all(p);
+    }
+    Localization {
+        post,
+        phi,
+        coulomb,
+        roscoe,
+    }
+}
+
+#[test]
+fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
+    let Localization { post, coulomb, .. } = measure(None);
     assert!(
         post.count as f64 >= 0.2 * post.set as f64,
         "localized: {} of {} sheared particles in the best strip",
@@ -336,7 +364,90 @@ fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
         "band at {}° to the loading axis, Mohr–Coulomb 45° − φ/2 = {coulomb:.1}°",
         post.to_axis
     );
-    for p in [&d_full, &d_peak] {
-        let _ = std::fs::remove_dir_all(p);
+}
+
+/// The study behind the 5° bound: the samples of seeds 2004–2007 (2004 is the scene's own),
+/// the same measurement, a table (Markdown) and a plot (PNG) of the band angle against the
+/// Mohr–Coulomb and Roscoe angles and the seed's 45° ± 10°. About 4 × 2 runs of the scene
+/// (≈ 10 min on 2 cores):
+///
+///   FEDEM_BAND_STUDY_OUT=scripts/bench/results cargo test --release --test dem_localization \
+///       -- --ignored band_angle_over_four_samples
+#[test]
+#[ignore = "long validation study (≈ 10 min); run by the documented command"]
+fn band_angle_over_four_samples() {
+    let seeds = [2004u64, 2005, 2006, 2007];
+    let mut md = String::from(
+        "# Post-peak band inclination of `biaxial_dense` over four samples\n\n\
+         Command: `FEDEM_BAND_STUDY_OUT=scripts/bench/results cargo test --release --test \
+         dem_localization -- --ignored band_angle_over_four_samples` (measurement: \
+         tests/dem_localization.rs module docs).\n\n\
+         | seed | band to the loading axis (°) | best strip / band set | typical strip | φ at the peak (°) | Mohr–Coulomb 45° − φ/2 (°) | Roscoe 45° − ψ/2 (°) | within 45° ± 10° |\n\
+         |---:|---:|---:|---:|---:|---:|---:|:---:|\n",
+    );
+    let (mut xs, mut band, mut mc, mut ro) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for seed in seeds {
+        let m = measure(Some(seed));
+        md.push_str(&format!(
+            "| {seed} | {:.0} | {} / {} | {} | {:.1} | {:.1} | {:.1} | {} |\n",
+            m.post.to_axis,
+            m.post.count,
+            m.post.set,
+            m.post.typical,
+            m.phi,
+            m.coulomb,
+            m.roscoe,
+            if (m.post.to_axis - 45.0).abs() <= 10.0 {
+                "yes"
+            } else {
+                "no"
+            }
+        ));
+        xs.push(seed as f64);
+        band.push(m.post.to_axis);
+        mc.push(m.coulomb);
+        ro.push(m.roscoe);
+        // Every sample localizes and lies within 5° of its own Coulomb angle.
+        assert!(
+            m.post.count as f64 >= 1.5 * m.post.typical as f64,
+            "seed {seed} localizes"
+        );
+        assert!(
+            (m.post.to_axis - m.coulomb).abs() <= 5.0,
+            "seed {seed}: {}°",
+            m.post.to_axis
+        );
+    }
+    let mean = band.iter().sum::<f64>() / band.len() as f64;
+    let sd =
+        (band.iter().map(|b| (b - mean).powi(2)).sum::<f64>() / (band.len() - 1) as f64).sqrt();
+    md.push_str(&format!(
+        "\nBand angle over the samples: {mean:.1}° ± {sd:.1}° (mean ± standard deviation); \
+         Mohr–Coulomb angle {:.1}°.\n",
+        mc.iter().sum::<f64>() / mc.len() as f64
+    ));
+    eprintln!("{md}");
+    if let Ok(out) = std::env::var("FEDEM_BAND_STUDY_OUT") {
+        let out = PathBuf::from(out);
+        std::fs::create_dir_all(&out).unwrap();
+        std::fs::write(out.join("band_angle_seeds.md"), &md).unwrap();
+        let lo: Vec<f64> = xs.iter().map(|_| 35.0).collect();
+        let hi: Vec<f64> = xs.iter().map(|_| 55.0).collect();
+        let plot = meshes::plot::LinePlot {
+            title: "biaxial_dense: post-peak band inclination to the loading axis".into(),
+            x_label: "seed".into(),
+            y_label: "angle (°)".into(),
+            series: vec![
+                meshes::plot::Series::points("band (measured)", &xs, &band),
+                meshes::plot::Series::line("Mohr–Coulomb 45° − φ/2", &xs, &mc),
+                meshes::plot::Series::line("Roscoe 45° − ψ/2", &xs, &ro),
+                meshes::plot::Series::line("seed: 45° − 10°", &xs, &lo),
+                meshes::plot::Series::line("seed: 45° + 10°", &xs, &hi),
+            ],
+            log_x: false,
+            log_y: false,
+        };
+        plot.write(&out.join("band_angle_seeds.png"), (800, 500))
+            .unwrap_or_else(|e| panic!("{}: {}", e.path, e.message));
     }
 }
