@@ -35,40 +35,16 @@ impl BlockGraph {
     /// `block[i]` (blocks numbered 0..n_blocks without gaps).
     pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize], block: &[usize]) -> Self {
         assert_eq!(block.len(), n, "one block per unknown");
-        let nb = block.iter().map(|&b| b + 1).max().unwrap_or(0);
-        // Unknowns of each block (counting sort keeps them in increasing order).
-        let mut start = vec![0usize; nb + 1];
-        for &b in block {
-            start[b + 1] += 1;
-        }
-        for b in 0..nb {
-            start[b + 1] += start[b];
-        }
-        let mut members = vec![0usize; n];
-        let mut next = start.clone();
-        for (i, &b) in block.iter().enumerate() {
-            members[next[b]] = i;
-            next[b] += 1;
-        }
+        let (start, members) = block_members(block);
+        let nb = start.len() - 1;
         // Block pattern: the union of the patterns of a block's columns, mapped to blocks.
-        let mut mark = vec![usize::MAX; nb];
-        let mut ptr = Vec::with_capacity(nb + 1);
-        let mut idx = Vec::with_capacity(row_idx.len() / 4 + nb);
-        ptr.push(0);
-        for b in 0..nb {
-            let first = idx.len();
+        let (ptr, idx) = union_by_block(block, nb, |b, add| {
             for &j in &members[start[b]..start[b + 1]] {
-                for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
-                    let bi = block[i];
-                    if mark[bi] != b {
-                        mark[bi] = b;
-                        idx.push(bi);
-                    }
-                }
+                row_idx[col_ptr[j]..col_ptr[j + 1]]
+                    .iter()
+                    .for_each(|&i| add(i));
             }
-            idx[first..].sort_unstable();
-            ptr.push(idx.len());
-        }
+        });
         BlockGraph {
             start,
             members,
@@ -83,22 +59,9 @@ impl BlockGraph {
     /// [`Self::new`] of the assembled pattern, built without it: each block visits the
     /// elements of its unknowns, (unknowns per block)² less work than the unknowns' pattern.
     pub fn from_cliques(block: &[usize], clique_ptr: &[usize], clique_idx: &[usize]) -> Self {
-        let n = block.len();
-        let nb = block.iter().map(|&b| b + 1).max().unwrap_or(0);
+        let (start, members) = block_members(block);
+        let nb = start.len() - 1;
         let ne = clique_ptr.len() - 1;
-        let mut start = vec![0usize; nb + 1];
-        for &b in block {
-            start[b + 1] += 1;
-        }
-        for b in 0..nb {
-            start[b + 1] += start[b];
-        }
-        let mut members = vec![0usize; n];
-        let mut next = start.clone();
-        for (i, &b) in block.iter().enumerate() {
-            members[next[b]] = i;
-            next[b] += 1;
-        }
         // Elements of each block (CSR; an element once per block).
         let mut mark = vec![usize::MAX; nb];
         let mut ep = vec![0usize; nb + 1];
@@ -127,24 +90,13 @@ impl BlockGraph {
                 }
             }
         }
-        mark.iter_mut().for_each(|m| *m = usize::MAX);
-        let mut ptr = Vec::with_capacity(nb + 1);
-        let mut idx = Vec::with_capacity(ep[nb] * 4);
-        ptr.push(0);
-        for b in 0..nb {
-            let first = idx.len();
+        let (ptr, idx) = union_by_block(block, nb, |b, add| {
             for &k in &el[ep[b]..ep[b + 1]] {
-                for &i in &clique_idx[clique_ptr[k]..clique_ptr[k + 1]] {
-                    let bi = block[i];
-                    if mark[bi] != b {
-                        mark[bi] = b;
-                        idx.push(bi);
-                    }
-                }
+                clique_idx[clique_ptr[k]..clique_ptr[k + 1]]
+                    .iter()
+                    .for_each(|&i| add(i));
             }
-            idx[first..].sort_unstable();
-            ptr.push(idx.len());
-        }
+        });
         BlockGraph {
             start,
             members,
@@ -252,6 +204,52 @@ const SAMPLE: usize = 2048;
 fn direction(d: usize) -> [f64; 2] {
     let t = std::f64::consts::PI * d as f64 / N_DIRECTIONS as f64;
     [t.cos(), t.sin()]
+}
+
+/// The block pattern (CSC, rows sorted) whose column b holds the blocks of the unknowns that
+/// `neighbours(b, add)` passes to `add`, each once.
+fn union_by_block(
+    block: &[usize],
+    nb: usize,
+    mut neighbours: impl FnMut(usize, &mut dyn FnMut(usize)),
+) -> (Vec<usize>, Vec<usize>) {
+    let mut mark = vec![usize::MAX; nb];
+    let mut ptr = Vec::with_capacity(nb + 1);
+    let mut idx = Vec::new();
+    ptr.push(0);
+    for b in 0..nb {
+        let first = idx.len();
+        neighbours(b, &mut |i| {
+            let bi = block[i];
+            if mark[bi] != b {
+                mark[bi] = b;
+                idx.push(bi);
+            }
+        });
+        idx[first..].sort_unstable();
+        ptr.push(idx.len());
+    }
+    (ptr, idx)
+}
+
+/// The unknowns of each block of `block` (unknown → block, blocks 0..n_blocks without gaps):
+/// block b holds `members[start[b]..start[b + 1]]`, in increasing order (a counting sort).
+fn block_members(block: &[usize]) -> (Vec<usize>, Vec<usize>) {
+    let nb = block.iter().map(|&b| b + 1).max().unwrap_or(0);
+    let mut start = vec![0usize; nb + 1];
+    for &b in block {
+        start[b + 1] += 1;
+    }
+    for b in 0..nb {
+        start[b + 1] += start[b];
+    }
+    let mut members = vec![0usize; block.len()];
+    let mut next = start.clone();
+    for (i, &b) in block.iter().enumerate() {
+        members[next[b]] = i;
+        next[b] += 1;
+    }
+    (start, members)
 }
 
 /// The recursion state of [`BlockGraph::nested_dissection`].
