@@ -38,7 +38,7 @@ use crate::boundary::walls::load_length;
 use crate::boundary::{Motion, Wall, WallDof};
 use crate::contact::broad_phase::{BroadPhase, PairSet, WallBox};
 use crate::contact::law::{ContactForce, ContactLaw, Kinematics, PairConstants};
-use crate::geometry::{Overlap, OverlapScratch, Polygon, Vec2, overlap_with};
+use crate::geometry::{Overlap, OverlapScratch, OverlapWitness, Polygon, Vec2, overlap_witnessed};
 use crate::integrate::{CriticalStep, Integrator, Scheme, critical_time_step};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -302,6 +302,11 @@ pub struct Sim {
     forces: Vec<Option<ContactForce>>,
     wall_overlaps: Vec<Option<Overlap>>,
     wall_forces: Vec<Option<ContactForce>>,
+    /// Per listed pair, what the overlap kernel learned last step (its topology or a
+    /// separating edge; see [`overlap_witnessed`]): a hint that makes the narrow phase
+    /// cheaper, never a change of its result.
+    witnesses: Vec<OverlapWitness>,
+    wall_witnesses: Vec<OverlapWitness>,
     /// m_eff and 1/d^c of every listed pair (particle pairs, particle–wall pairs).
     pair_const: Vec<PairConstants>,
     wall_const: Vec<PairConstants>,
@@ -362,6 +367,8 @@ impl Sim {
             forces: Vec::new(),
             wall_overlaps: Vec::new(),
             wall_forces: Vec::new(),
+            witnesses: Vec::new(),
+            wall_witnesses: Vec::new(),
             pair_const: Vec::new(),
             wall_const: Vec::new(),
             pair_fm: Vec::new(),
@@ -853,6 +860,12 @@ impl Sim {
             self.wall_overlaps.resize(self.bp.wall_pairs().len(), None);
             self.wall_forces.clear();
             self.wall_forces.resize(self.bp.wall_pairs().len(), None);
+            self.witnesses.clear();
+            self.witnesses
+                .resize(self.bp.pairs().len(), OverlapWitness::Unknown);
+            self.wall_witnesses.clear();
+            self.wall_witnesses
+                .resize(self.bp.wall_pairs().len(), OverlapWitness::Unknown);
             // The constants of (3.3) of every listed pair, fixed while the lists are.
             let parts = &self.particles;
             self.pair_const.clear();
@@ -909,28 +922,31 @@ impl Sim {
         let pairs = self.bp.pairs();
         self.overlaps
             .par_iter_mut()
+            .zip(self.witnesses.par_iter_mut())
             .zip(pairs.par_iter())
             .with_min_len(MIN_LEN)
-            .for_each_init(OverlapScratch::default, |scratch, (o, p)| {
+            .for_each_init(OverlapScratch::default, |scratch, ((o, wit), p)| {
                 let (i, j) = (p[0] as usize, p[1] as usize);
                 *o = if disjoint(&aabb[i], &aabb[j]) {
                     None
                 } else {
-                    overlap_with(scratch, verts(i), &aabb[i], verts(j), &aabb[j])
+                    overlap_witnessed(scratch, verts(i), &aabb[i], verts(j), &aabb[j], wit)
                 };
             });
         let wall_pairs = self.bp.wall_pairs();
         let wall_world = &self.wall_world;
         self.wall_overlaps
             .par_iter_mut()
+            .zip(self.wall_witnesses.par_iter_mut())
             .zip(wall_pairs.par_iter())
             .with_min_len(MIN_LEN)
-            .for_each_init(OverlapScratch::default, |scratch, (o, &(i, w))| {
+            .for_each_init(OverlapScratch::default, |scratch, ((o, wit), &(i, w))| {
                 let (i, w) = (i as usize, w as usize);
                 *o = if disjoint(&aabb[i], &wall_boxes[w]) {
                     None
                 } else {
-                    overlap_with(scratch, verts(i), &aabb[i], &wall_world[w], &wall_boxes[w])
+                    let (wv, wb) = (&wall_world[w], &wall_boxes[w]);
+                    overlap_witnessed(scratch, verts(i), &aabb[i], wv, wb, wit)
                 };
             });
         let t2 = Instant::now();

@@ -1,12 +1,16 @@
 //! The narrow phase and the contact law never touch the heap: a counting global allocator
 //! sees no allocation while thousands of overlaps (all branches: two and four crossings, shared
-//! edges, containment, disjoint) and force evaluations run.
+//! edges, containment, disjoint; the general and the witnessed path, with right and wrong
+//! witnesses) and force evaluations run.
 //!
 //! The count is per thread: the test harness's own threads (its reporter and timers) may
 //! allocate at any moment, and a global counter would charge those to the kernel.
 
 use micro_dem::contact::{Body, ContactLaw};
-use micro_dem::geometry::{Polygon, Vec2, overlap, overlap_detailed};
+use micro_dem::geometry::{
+    OverlapScratch, OverlapWitness, Polygon, Vec2, bounding_box, overlap, overlap_detailed,
+    overlap_witnessed,
+};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -69,9 +73,32 @@ fn overlap_and_law_do_not_allocate() {
         d: p.equivalent_diameter(),
     };
     let bodies: Vec<(Body, Body)> = pairs.iter().map(|(a, b)| (body(a), body(b))).collect();
+    let boxes: Vec<([f64; 4], [f64; 4])> = pairs
+        .iter()
+        .map(|(a, b)| {
+            let f = |p: &Polygon| {
+                let (lo, hi) = bounding_box(p.vertices());
+                [lo.x, lo.y, hi.x, hi.y]
+            };
+            (f(a), f(b))
+        })
+        .collect();
+    // The witnessed path as the sim runs it: one witness per pair, kept across calls, and a
+    // wrong witness every other round (its check fails and the general path runs).
+    let mut witnesses = vec![OverlapWitness::Unknown; pairs.len()];
+    let mut scratch = OverlapScratch::default();
     let before = allocs_on_this_thread();
     let mut acc = 0.0;
-    for _ in 0..1000 {
+    for round in 0..1000 {
+        for (((a, b), (ab, bb)), w) in pairs.iter().zip(&boxes).zip(&mut witnesses) {
+            if round % 2 == 1 {
+                *w = OverlapWitness::Crossings([0, 1, 2, 0]);
+            }
+            let (av, bv) = (a.vertices(), b.vertices());
+            if let Some(o) = overlap_witnessed(&mut scratch, av, ab, bv, bb, w) {
+                acc += o.area;
+            }
+        }
         for ((a, b), (bi, bj)) in pairs.iter().zip(&bodies) {
             if let Some(d) = overlap_detailed(a.vertices(), b.vertices()) {
                 acc += d.overlap.area + d.crossings as f64;

@@ -5,9 +5,11 @@
 mod overlap;
 mod polygon;
 
+#[doc(hidden)]
+pub use overlap::overlap_clipped_reference;
 pub use overlap::{
-    Overlap, OverlapDetail, OverlapScratch, overlap, overlap_bounded, overlap_detailed,
-    overlap_detailed_with, overlap_with,
+    Overlap, OverlapDetail, OverlapScratch, OverlapWitness, overlap, overlap_bounded,
+    overlap_detailed, overlap_detailed_with, overlap_with, overlap_witnessed,
 };
 pub use polygon::{Polygon, convex_hull, cross, perp};
 pub use polygon::{

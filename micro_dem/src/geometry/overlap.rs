@@ -3,18 +3,27 @@
 //! cross. This is the hot kernel of the DEM: it works on fixed-capacity stack buffers and never
 //! allocates.
 //!
-//! This is the only overlap kernel: the sim's narrow phase calls [`overlap_with`] with the
-//! bounding boxes it computes once per particle and step and a scratch buffer per rayon task,
-//! everything else calls [`overlap`]; both give bitwise the same result.
+//! This is the only overlap kernel: the sim's narrow phase calls [`overlap_witnessed`] with the
+//! bounding boxes it computes once per particle and step, a scratch buffer per rayon task and
+//! a witness per listed pair, everything else calls [`overlap`] or [`overlap_with`]; all give
+//! bitwise the same result (up to the round-off ambiguity of near-degenerate contacts that the
+//! doc of [`overlap_witnessed`]'s module describes).
 //!
 //! # Algorithm
-//! Sutherland–Hodgman clipping of `a` by the edge lines of `b`, in a local frame centred on the
-//! overlap of the two bounding boxes (so that the result does not lose digits to the distance of
-//! the particles from the origin), on struct-of-arrays rings; only the edges of `b` near `a`
-//! cost a pass (see `clip` for the culling, none of which changes a result). Every edge of the clipped polygon carries a label: the edge of
-//! `a` or of `b` it lies on. The overlap boundary is therefore a cycle of *a-chains* and
-//! *b-chains*; the vertices where the label switches from one polygon to the other are exactly
-//! the points where the two boundaries cross.
+//! The general path: Sutherland–Hodgman clipping of `a` by the edge lines of `b`, in a local
+//! frame centred on the overlap of the two bounding boxes (so that the result does not lose
+//! digits to the distance of the particles from the origin), on struct-of-arrays rings; only
+//! the edges of `b` near `a` cost a pass (see `clip` for the culling, none of which changes a
+//! result). Every edge of the clipped polygon carries a label: the edge of `a` or of `b` it lies
+//! on. The overlap boundary is therefore a cycle of *a-chains* and *b-chains*; the vertices
+//! where the label switches from one polygon to the other are exactly the points where the two
+//! boundaries cross. In the normal outcome (two crossings, no shared edge) the edges at the two
+//! crossings — the *topology* — are all the result depends on: it is recomputed from them by
+//! `witness::from_chains`, which checks exactly that they are the true topology and builds the
+//! overlap polygon P1, b-chain, P2, a-chain directly. That is also the witnessed path: a pair's
+//! topology rarely changes between steps, so the sim hands last step's back and the check and
+//! the construction alone run (about half the clipping's instructions); a listed pair that does
+//! not touch keeps a separating edge instead. See the `witness` module.
 //!
 //! # The shear line (P1, P2)
 //! * **Two crossings** (the normal case): P1 is where the b-chain starts and P2 where it ends,
@@ -54,6 +63,10 @@
 //!   overlap centroid, and P1P2 is the segment of length 2√(A_p/π) along t through it.
 
 #![allow(clippy::needless_range_loop)] // index loops over paired arrays read clearer here
+
+mod witness;
+
+pub use witness::{OverlapWitness, overlap_witnessed};
 
 use super::polygon::{bbox, centroid_of, perp, signed_area};
 use super::{MAX_VERTICES, Vec2};
@@ -146,13 +159,29 @@ pub fn overlap_detailed_with(
     b: &[Vec2],
     b_box: &[f64; 4],
 ) -> Option<OverlapDetail> {
+    general(scratch, a, a_box, b, b_box).0
+}
+
+/// The general path: the clipping of [`clip`], whose normal outcome (two crossings, no shared
+/// edge) is then finished by [`witness::from_chains`] from the crossing edges it found, so that
+/// the result is a function of the two polygons and of that topology only (the same as the
+/// witnessed path of [`overlap_witnessed`] computes). Also returns the witness for the next
+/// call, in the caller's order of `a` and `b`.
+#[inline]
+fn general(
+    scratch: &mut OverlapScratch,
+    a: &[Vec2],
+    a_box: &[f64; 4],
+    b: &[Vec2],
+    b_box: &[f64; 4],
+) -> (Option<OverlapDetail>, OverlapWitness) {
     let (n, m) = (a.len(), b.len());
     assert!(
         n <= MAX_VERTICES && m <= MAX_VERTICES,
         "overlap: polygons are limited to MAX_VERTICES = {MAX_VERTICES} vertices"
     );
     if n < 3 || m < 3 {
-        return None;
+        return (None, OverlapWitness::Unknown);
     }
     // Clip the smaller polygon by the larger one: its own vertices then stay exact and the
     // crossing points lie on its short edges (a cell inside a large cell, or against a wall,
@@ -165,18 +194,90 @@ pub fn overlap_detailed_with(
     } else {
         (a, a_box, b, b_box)
     };
+    let Some(o) = frame(sb, cb) else {
+        return (None, OverlapWitness::Unknown);
+    };
     let r = match clip(&mut scratch.rings, &mut scratch.b, s, sb, c, cb) {
         Ok(r) => r,
         Err(Overflow) => overflowed(&mut scratch.b, s, sb, c, cb),
     };
+    // Witnesses here are in the subject's terms (a = s, b = c).
+    let (r, w) = match r {
+        None => (None, witness::separation(s, c, o)),
+        Some((d, Some(topo))) => match witness::from_chains(&mut scratch.chain, s, c, o, topo) {
+            Some(e) => (Some(e), OverlapWitness::Crossings(topo)),
+            // Round-off made the clipped topology fail the exact check (near-degenerate
+            // contact): the clipping's own result stands.
+            None => (Some(d), OverlapWitness::Unknown),
+        },
+        Some((d, None)) => (Some(d), OverlapWitness::Unknown),
+    };
     if swap {
-        r.map(|mut d| {
-            std::mem::swap(&mut d.overlap.p1, &mut d.overlap.p2);
-            d
-        })
+        (r.map(mirrored), w.swapped())
     } else {
-        r
+        (r, w)
     }
+}
+
+/// The clipping of the general path alone, without the finishing of its normal outcome by
+/// [`witness::from_chains`]: the kernel as it was before the witnessed path existed (bitwise).
+/// Kept only as the reference that the tests compare the kernel against; the results agree to
+/// round-off (the crossing points are interpolated along edges that earlier clip passes may
+/// have shortened, and the shoelace sum starts at another vertex).
+#[doc(hidden)]
+pub fn overlap_clipped_reference(a: &[Vec2], b: &[Vec2]) -> Option<OverlapDetail> {
+    let (n, m) = (a.len(), b.len());
+    assert!(n <= MAX_VERTICES && m <= MAX_VERTICES);
+    if n < 3 || m < 3 {
+        return None;
+    }
+    let (ab, bb) = (bounds(a), bounds(b));
+    let swap = subject_first(&bb, &ab);
+    let (s, sb, c, cb) = if swap {
+        (b, &bb, a, &ab)
+    } else {
+        (a, &ab, b, &bb)
+    };
+    let mut scratch = OverlapScratch::default();
+    let r = match clip(&mut scratch.rings, &mut scratch.b, s, sb, c, cb) {
+        Ok(r) => r,
+        Err(Overflow) => overflowed(&mut scratch.b, s, sb, c, cb),
+    };
+    r.map(|(d, _)| if swap { mirrored(d) } else { d })
+}
+
+/// The general path out of line, for the witnessed entry point's fall-back.
+#[inline(never)]
+fn general_out_of_line(
+    scratch: &mut OverlapScratch,
+    a: &[Vec2],
+    a_box: &[f64; 4],
+    b: &[Vec2],
+    b_box: &[f64; 4],
+) -> (Option<OverlapDetail>, OverlapWitness) {
+    general(scratch, a, a_box, b, b_box)
+}
+
+/// The same overlap seen from the other polygon: P1 and P2 swapped.
+#[inline(always)]
+fn mirrored(mut d: OverlapDetail) -> OverlapDetail {
+    std::mem::swap(&mut d.overlap.p1, &mut d.overlap.p2);
+    d
+}
+
+/// The local frame's origin: the centre of the overlap of the two bounding boxes; `None` if
+/// the boxes do not overlap (then neither do the polygons).
+#[inline(always)]
+fn frame(ab: &[f64; 4], bb: &[f64; 4]) -> Option<(f64, f64)> {
+    // Plain comparisons (the boxes are finite): `f64::max` handles NaN at a cost.
+    let lo_x = if ab[0] > bb[0] { ab[0] } else { bb[0] };
+    let lo_y = if ab[1] > bb[1] { ab[1] } else { bb[1] };
+    let hi_x = if ab[2] < bb[2] { ab[2] } else { bb[2] };
+    let hi_y = if ab[3] < bb[3] { ab[3] } else { bb[3] };
+    if !(lo_x < hi_x && lo_y < hi_y) {
+        return None;
+    }
+    Some((0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y)))
 }
 
 /// Whether the polygon with box `p` rather than the one with box `q` is clipped: the one whose
@@ -198,7 +299,7 @@ fn overflowed(
     a_box: &[f64; 4],
     b: &[Vec2],
     b_box: &[f64; 4],
-) -> Option<OverlapDetail> {
+) -> Option<(OverlapDetail, Topology)> {
     let mut big = Rings::<BIG>::default();
     clip(&mut big, bl, a, a_box, b, b_box).unwrap_or_else(|_| {
         debug_assert!(false, "overlap: clip buffer overflow beyond {BIG}");
@@ -219,6 +320,10 @@ fn bounds(v: &[Vec2]) -> [f64; 4] {
 const CAP: usize = 2 * MAX_VERTICES + 2;
 /// The last-resort capacity (round-off growth on near-degenerate inputs).
 const BIG: usize = 4 * MAX_VERTICES + 2;
+
+/// The edges at the two crossings of the normal outcome of [`clip`] (see
+/// [`OverlapWitness::Crossings`]), `None` for the rare outcomes.
+type Topology = Option<[u8; 4]>;
 
 /// A clip pass would have written past the ring capacity.
 struct Overflow;
@@ -278,12 +383,13 @@ impl Default for BLocal {
     }
 }
 
-/// Working memory of the overlap kernel (about 3 KB), reusable across calls: see
+/// Working memory of the overlap kernel (about 4 KB), reusable across calls: see
 /// [`overlap_with`].
 #[derive(Clone, Default)]
 pub struct OverlapScratch {
     rings: Rings<CAP>,
     b: BLocal,
+    chain: witness::ChainBuf,
 }
 
 /// The kernel: Sutherland–Hodgman clipping of `a` by the edge lines of `b` in the local frame
@@ -312,17 +418,11 @@ fn clip<const C: usize>(
     ab: &[f64; 4],
     b: &[Vec2],
     bb: &[f64; 4],
-) -> Result<Option<OverlapDetail>, Overflow> {
+) -> Result<Option<(OverlapDetail, Topology)>, Overflow> {
     let (n, m) = (a.len(), b.len());
-    // Plain comparisons (the boxes are finite): `f64::max` handles NaN at a cost.
-    let lo_x = if ab[0] > bb[0] { ab[0] } else { bb[0] };
-    let lo_y = if ab[1] > bb[1] { ab[1] } else { bb[1] };
-    let hi_x = if ab[2] < bb[2] { ab[2] } else { bb[2] };
-    let hi_y = if ab[3] < bb[3] { ab[3] } else { bb[3] };
-    if !(lo_x < hi_x && lo_y < hi_y) {
+    let Some((ox, oy)) = frame(ab, bb) else {
         return Ok(None);
-    }
-    let (ox, oy) = (0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y));
+    };
     let o = Vec2::new(ox, oy);
     // Bounding disc of `a` in the local frame.
     let cax = 0.5 * (ab[0] + ab[2]) - ox;
@@ -519,22 +619,27 @@ fn clip<const C: usize>(
     let mut any = 0u8;
     let mut crossings = 0;
     let (mut start, mut end) = (ZERO, ZERO);
-    let mut prev_b = cur.l[nv - 1] >= B;
+    // The edges at the crossings: [a-edge, b-edge] where the b-chain starts and ends.
+    let (mut at_start, mut at_end) = ([0u8; 2], [0u8; 2]);
+    let mut prev = cur.l[nv - 1];
     for i in 0..nv {
         let li = cur.l[i];
         any |= li;
         let is_b = li >= B;
-        if is_b != prev_b {
+        if is_b != (prev >= B) {
             crossings += 1;
             if is_b {
                 start = Vec2::new(cur.x[i], cur.y[i]);
+                at_start = [prev, li - B];
             } else {
                 end = Vec2::new(cur.x[i], cur.y[i]);
+                at_end = [li, prev - B];
             }
         }
-        prev_b = is_b;
+        prev = li;
     }
-    let (crossings, p1, p2) = if any & SHARED == 0 && crossings == 2 {
+    let normal = any & SHARED == 0 && crossings == 2;
+    let (crossings, p1, p2) = if normal {
         (2, start, end)
     } else {
         rare_shear_line(
@@ -548,7 +653,7 @@ fn clip<const C: usize>(
             o,
         )
     };
-    Ok(Some(OverlapDetail {
+    let detail = OverlapDetail {
         overlap: Overlap {
             area,
             centroid: centroid + o,
@@ -557,7 +662,9 @@ fn clip<const C: usize>(
         },
         crossings,
         vertices: nv,
-    }))
+    };
+    let topo = normal.then_some([at_start[0], at_start[1], at_end[0], at_end[1]]);
+    Ok(Some((detail, topo)))
 }
 
 /// The point where the segment from p (side value `sp`) to q (side value `sq`, of the other
