@@ -5,7 +5,9 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use micro_dem::contact::{Body, ContactLaw};
 use micro_dem::generate::{Region, dense_specimen};
-use micro_dem::geometry::{Polygon, Vec2, overlap};
+use micro_dem::geometry::{
+    OverlapScratch, OverlapWitness, Polygon, Vec2, bounding_box, overlap, overlap_witnessed,
+};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
@@ -76,6 +78,34 @@ fn bench(c: &mut Criterion) {
                 black_box(area)
             })
         });
+    }
+    // The witnessed path as the sim's narrow phase runs it between list rebuilds: each pair's
+    // witness from the previous call handed back (warmed once before timing).
+    let bx = |q: &Polygon| {
+        let (lo, hi) = bounding_box(q.vertices());
+        [lo.x, lo.y, hi.x, hi.y]
+    };
+    for (name, set) in [
+        ("voronoi_touching_witnessed", &p.touching),
+        ("voronoi_disjoint_witnessed", &p.disjoint),
+        ("wall_cell_witnessed", &p.wall),
+    ] {
+        let boxes: Vec<_> = set.iter().map(|(x, y)| (bx(x), bx(y))).collect();
+        let mut w = vec![OverlapWitness::Unknown; set.len()];
+        let mut scratch = OverlapScratch::default();
+        let mut run = |w: &mut [OverlapWitness]| {
+            let mut area = 0.0;
+            for (((x, y), (xb, yb)), w) in set.iter().zip(&boxes).zip(w) {
+                let (xv, yv) = (black_box(x.vertices()), black_box(y.vertices()));
+                if let Some(o) = overlap_witnessed(&mut scratch, xv, xb, yv, yb, w) {
+                    area += o.area;
+                }
+            }
+            area
+        };
+        run(&mut w);
+        g.throughput(Throughput::Elements(set.len() as u64));
+        g.bench_function(name, |b| b.iter(|| black_box(run(&mut w))));
     }
     g.finish();
 

@@ -1,11 +1,18 @@
 //! A fixed DEM workload for instruction-level profiling (callgrind) and quick timing of the
 //! step: the seed's dense biaxial sample (40 × 64 cm, 2560 Voronoi particles, a = 1) confined
 //! by four platens under p = 1 kN/cm², consolidated, then `STEPS` further steps in
-//! [`window`] (the only function callgrind needs to collect).
+//! [`window`].
 //!
 //!   cargo build --release -p micro_dem --example step_profile
-//!   valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*window*' \
-//!       target/release/examples/step_profile 500 200
+//!   for s in 200 0; do RAYON_NUM_THREADS=1 valgrind --tool=callgrind \
+//!       --callgrind-out-file=cg_$s.out target/release/examples/step_profile 500 $s; done
+//!
+//! Instructions per particle-step = (I refs of `500 200` − I refs of `500 0`) / (200 · 2560):
+//! the two runs differ by the window alone. (Collecting only inside `window` with
+//! `--toggle-collect` undercounts: the step's parallel loops run on rayon's worker thread even
+//! with one thread, where `window` is not on the stack.) Per overlap call: the difference of
+//! the inclusive cost of `overlap_witnessed` over the difference of its call count
+//! (`callgrind_annotate --inclusive=yes`, `--tree=caller`).
 //!
 //! Arguments: consolidation steps (default 1500), measured steps (default 1000), scheme
 //! (`verlet` | `gear`), Δt. Prints the contacts, the pairs listed and the wall time of the
