@@ -83,8 +83,10 @@ impl OverlapWitness {
 /// (initially [`OverlapWitness::Unknown`]) and hands it back on every call for that pair: the
 /// witness is checked exactly (module doc) and, when it still holds, the overlap follows from
 /// it at a fraction of the general path's cost; otherwise the general path runs and leaves a
-/// new witness. The result does not depend on the witness (module doc), so the caller may
-/// reset or lose witnesses at any time. No heap allocation.
+/// new witness. The result does not depend on the witness (module doc: bitwise, but for
+/// contacts decided by round-off), so the caller may reset or lose witnesses at any time; a
+/// pair whose bounding boxes do not overlap returns `None` at once and leaves the witness as
+/// it was. No heap allocation.
 ///
 /// # Panics
 /// If either slice has more than [`MAX_VERTICES`] vertices.
