@@ -306,6 +306,9 @@ pub struct Sim {
     /// separating edge; see [`overlap_witnessed`]): a hint that makes the narrow phase
     /// cheaper, never a change of its result.
     witnesses: Vec<OverlapWitness>,
+    /// The pair list `witnesses` belongs to (so that a rebuild keeps the witnesses of the pairs
+    /// that stay listed).
+    witness_pairs: Vec<[u32; 2]>,
     wall_witnesses: Vec<OverlapWitness>,
     /// m_eff and 1/d^c of every listed pair (particle pairs, particle–wall pairs).
     pair_const: Vec<PairConstants>,
@@ -368,6 +371,7 @@ impl Sim {
             wall_overlaps: Vec::new(),
             wall_forces: Vec::new(),
             witnesses: Vec::new(),
+            witness_pairs: Vec::new(),
             wall_witnesses: Vec::new(),
             pair_const: Vec::new(),
             wall_const: Vec::new(),
@@ -860,9 +864,28 @@ impl Sim {
             self.wall_overlaps.resize(self.bp.wall_pairs().len(), None);
             self.wall_forces.clear();
             self.wall_forces.resize(self.bp.wall_pairs().len(), None);
-            self.witnesses.clear();
-            self.witnesses
-                .resize(self.bp.pairs().len(), OverlapWitness::Unknown);
+            // Pairs that stay listed keep their witnesses (both lists are sorted); new ones
+            // start without.
+            let (old, kept) = (&self.witness_pairs, &self.witnesses);
+            let mut k = 0;
+            let carried: Vec<OverlapWitness> = self
+                .bp
+                .pairs()
+                .iter()
+                .map(|p| {
+                    while k < old.len() && old[k] < *p {
+                        k += 1;
+                    }
+                    if k < old.len() && old[k] == *p {
+                        kept[k]
+                    } else {
+                        OverlapWitness::Unknown
+                    }
+                })
+                .collect();
+            self.witnesses = carried;
+            self.witness_pairs.clear();
+            self.witness_pairs.extend_from_slice(self.bp.pairs());
             self.wall_witnesses.clear();
             self.wall_witnesses
                 .resize(self.bp.wall_pairs().len(), OverlapWitness::Unknown);
