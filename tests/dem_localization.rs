@@ -54,8 +54,10 @@
 //!    ≥ 1.5 times as many as a strip in a typical direction;
 //! 2. the band inclination is the Mohr–Coulomb 45° − φ/2 of this run's own peak within 5° (the
 //!    scatter over samples, 4.4° at most, which covers the scan's 1° resolution and the ±3°
-//!    spread of nearly equally good directions). It is not asserted to be within 45° ± 10°:
-//!    the 45° expectation does not hold for interlocking polygons. The test prints both.
+//!    spread of nearly equally good directions);
+//! 3. for the shipped scene's sample, issue 2's 45° ± 10° (38° here). That is a statement about
+//!    this sample only: the 45° expectation does not hold for interlocking polygons, and two of
+//!    the four samples of the study lie outside it. The test prints both angles.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -362,6 +364,15 @@ fn dense_biaxial_forms_shear_bands_at_the_mohr_coulomb_angle() {
     assert!(
         (post.to_axis - coulomb).abs() <= 5.0,
         "band at {}° to the loading axis, Mohr–Coulomb 45° − φ/2 = {coulomb:.1}°",
+        post.to_axis
+    );
+    // Issue 2's statement for the shipped scene (seed 2004): the band lies within 45° ± 10°
+    // of the loading axis. It holds for this sample (38°) but is not a property of the
+    // material: two of the four samples of `band_angle_over_four_samples` (31°, 34°) lie
+    // below 35°, all four within 5° of their Coulomb angle.
+    assert!(
+        (post.to_axis - 45.0).abs() <= 10.0,
+        "band at {}° to the loading axis, outside 45° ± 10°",
         post.to_axis
     );
 }
