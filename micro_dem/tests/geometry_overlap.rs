@@ -10,8 +10,11 @@
 
 use micro_dem::generate::{Region, dense_specimen};
 use micro_dem::geometry::{Polygon, Vec2, cross, overlap, overlap_detailed, perp};
-use rand::{Rng, RngExt, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+mod common;
+use common::random_convex;
 
 fn oracle_clip(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
     let mut out: Vec<Vec2> = subject.to_vec();
@@ -85,32 +88,6 @@ fn dist_to_boundary(p: Vec2, poly: &[Vec2]) -> f64 {
             (a + t * (b - a) - p).norm()
         })
         .fold(f64::INFINITY, f64::min)
-}
-
-/// A random convex polygon with `n` vertices: points at sorted random angles on the unit circle
-/// under a random affine map (so shapes range from regular to skinny).
-fn random_convex<R: Rng>(rng: &mut R, n: usize, center: Vec2, size: f64) -> Polygon {
-    loop {
-        let mut t: Vec<f64> = (0..n)
-            .map(|_| rng.random::<f64>() * std::f64::consts::TAU)
-            .collect();
-        t.sort_by(f64::total_cmp);
-        let sx = size * (0.3 + rng.random::<f64>());
-        let sy = size * (0.3 + rng.random::<f64>());
-        let sh = rng.random::<f64>() - 0.5;
-        let rot = rng.random::<f64>() * std::f64::consts::TAU;
-        let (s, c) = rot.sin_cos();
-        let v: Vec<Vec2> = t
-            .iter()
-            .map(|&a| {
-                let p = Vec2::new(sx * a.cos() + sh * sy * a.sin(), sy * a.sin());
-                center + Vec2::new(c * p.x - s * p.y, s * p.x + c * p.y)
-            })
-            .collect();
-        if let Ok(p) = Polygon::new(v) {
-            return p;
-        }
-    }
 }
 
 struct Check {

@@ -30,38 +30,16 @@ use micro_dem::geometry::{
     overlap_clipped_reference, overlap_detailed, overlap_with, overlap_witnessed,
 };
 use proptest::prelude::*;
-use rand::{Rng, RngExt, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::OnceLock;
+
+mod common;
+use common::random_convex;
 
 fn bx(p: &[Vec2]) -> [f64; 4] {
     let (lo, hi) = bounding_box(p);
     [lo.x, lo.y, hi.x, hi.y]
-}
-
-/// A random convex polygon: points at sorted random angles on the unit circle under a random
-/// affine map (shapes from regular to skinny).
-fn random_convex<R: Rng>(rng: &mut R, n: usize, center: Vec2, size: f64) -> Polygon {
-    loop {
-        let mut t: Vec<f64> = (0..n)
-            .map(|_| rng.random::<f64>() * std::f64::consts::TAU)
-            .collect();
-        t.sort_by(f64::total_cmp);
-        let sx = size * (0.3 + rng.random::<f64>());
-        let sy = size * (0.3 + rng.random::<f64>());
-        let sh = rng.random::<f64>() - 0.5;
-        let (s, c) = (rng.random::<f64>() * std::f64::consts::TAU).sin_cos();
-        let v: Vec<Vec2> = t
-            .iter()
-            .map(|&a| {
-                let p = Vec2::new(sx * a.cos() + sh * sy * a.sin(), sy * a.sin());
-                center + Vec2::new(c * p.x - s * p.y, s * p.x + c * p.y)
-            })
-            .collect();
-        if let Ok(p) = Polygon::new(v) {
-            return p;
-        }
-    }
 }
 
 fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Polygon {
