@@ -22,8 +22,12 @@ fn scene(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// A fresh output directory of this test process; unique per call (a counter), so that
+/// tests running in parallel threads never share one.
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fedem-cal-{}-{name}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("fedem-cal-{}-{name}-{k}", std::process::id()));
     std::fs::remove_dir_all(&d).ok();
     d
 }

@@ -12,8 +12,12 @@ fn scene(name: &str) -> String {
         .to_string()
 }
 
+/// A fresh output directory of this test process; unique per call (a counter), so that
+/// tests running in parallel threads never share one.
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fedem-dem-cli-{}-{name}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("fedem-dem-cli-{}-{name}-{k}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -13,8 +13,12 @@ pub fn scene(name: &str) -> String {
         .to_string()
 }
 
+/// A fresh output directory of this test process; unique per call (a counter), so that
+/// tests running in parallel threads never share one.
 pub fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fedem-cohesion-{}-{tag}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("fedem-cohesion-{}-{tag}-{k}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }
