@@ -35,7 +35,10 @@
 use crate::bond::InvalidParams;
 use crate::bond::beam::{Beam, BeamDeformation, BeamEnds, BeamMaterial, BreakCheck, BreakingRule};
 use crate::contact::law::{Body, ContactLaw};
-use crate::geometry::{MAX_VERTICES, Polygon, Vec2, overlap};
+use crate::geometry::{
+    MAX_VERTICES, OverlapScratch, OverlapWitness, Polygon, Vec2, bounding_box, overlap,
+    overlap_detailed_with, overlap_witnessed,
+};
 use nalgebra::{Matrix6, SMatrix};
 
 /// Which beams in compression (`ε < 0`) the breaking rule may break.
@@ -618,6 +621,9 @@ impl StaticModel {
         let Some(law) = self.law else {
             return st;
         };
+        // One working memory for every overlap of this assembly (clearing it per call was a
+        // tenth of an FE² run).
+        let mut scratch = OverlapScratch::default();
         for (k, p) in self.pairs.iter().enumerate() {
             if let Some(b) = p.bond
                 && !broken[b]
@@ -625,7 +631,7 @@ impl StaticModel {
                 continue;
             }
             let qe = gather(q, p.i, p.j);
-            let Some(c) = self.contact(&law, p, &qe) else {
+            let Some(c) = self.contact(&law, p, &qe, &mut scratch) else {
                 continue;
             };
             // The overlap comes from vertex positions known to ε|x|: its area, hence f_n, to
@@ -643,7 +649,7 @@ impl StaticModel {
             st.contacts += 1;
             let dofs = dofs_of(p.i, p.j);
             if with_tangent {
-                let kk = self.contact_tangent(&law, p, &qe);
+                let kk = self.contact_tangent(&law, p, &qe, &mut scratch);
                 sink.element(ElementKind::Contact(k), &dofs, &c.r, Some(&kk));
             } else {
                 sink.element(ElementKind::Contact(k), &dofs, &c.r, None);
@@ -653,17 +659,38 @@ impl StaticModel {
     }
 
     /// Internal forces of one contact for the pair DOFs `qe`, or `None` without overlap.
-    fn contact(&self, law: &ContactLaw, p: &ContactCandidate, qe: &[f64; 6]) -> Option<PairForce> {
-        let xi = self.x0[p.i] + Vec2::new(qe[0], qe[1]);
-        let xj = self.x0[p.j] + Vec2::new(qe[3], qe[4]);
+    fn contact(
+        &self,
+        law: &ContactLaw,
+        p: &ContactCandidate,
+        qe: &[f64; 6],
+        scratch: &mut OverlapScratch,
+    ) -> Option<PairForce> {
+        let (ui, uj) = (Vec2::new(qe[0], qe[1]), Vec2::new(qe[3], qe[4]));
+        let (xi, xj) = (self.x0[p.i] + ui, self.x0[p.j] + uj);
         if (xj - xi).norm() >= self.radius[p.i] + self.radius[p.j] {
             return None;
         }
         let mut a = [Vec2::zeros(); MAX_VERTICES];
         let mut b = [Vec2::zeros(); MAX_VERTICES];
-        let na = self.placed_into(p.i, Vec2::new(qe[0], qe[1]), qe[2], &mut a);
-        let nb = self.placed_into(p.j, Vec2::new(qe[3], qe[4]), qe[5], &mut b);
-        let ov = overlap(&a[..na], &b[..nb])?;
+        let na = self.placed_into(p.i, ui, qe[2], &mut a);
+        let nb = self.placed_into(p.j, uj, qe[5], &mut b);
+        let (a, b) = (&a[..na], &b[..nb]);
+        let (ab, bb) = (boxed(a), boxed(b));
+        let ov = overlap_detailed_with(scratch, a, &ab, b, &bb)?.overlap;
+        Some(self.pair_force(law, p, xi, xj, &ov))
+    }
+
+    /// The pair force of (3.1)–(3.3) at rest for the overlap `ov` of the particles centred at
+    /// `xi` and `xj`.
+    fn pair_force(
+        &self,
+        law: &ContactLaw,
+        p: &ContactCandidate,
+        xi: Vec2,
+        xj: Vec2,
+        ov: &crate::geometry::Overlap,
+    ) -> PairForce {
         let body = |x: Vec2, d: f64| Body {
             x,
             v: Vec2::zeros(),
@@ -671,25 +698,76 @@ impl StaticModel {
             mass: 1.0,
             d,
         };
-        let cf = law.force(&ov, &body(xi, self.d[p.i]), &body(xj, self.d[p.j]));
+        let cf = law.force(ov, &body(xi, self.d[p.i]), &body(xj, self.d[p.j]));
         let f = cf.force_on_j;
         let len = (ov.p2 - ov.p1).norm().max(1e-300);
         // r = −(force and moment on the particle).
-        Some(PairForce {
+        PairForce {
             r: [f.x, f.y, -cf.moment_on_i, -f.x, -f.y, -cf.moment_on_j],
             f_n: cf.f_n,
             energy: 0.5 * cf.f_n * ov.area / len,
-        })
+        }
     }
 
     /// Central-difference tangent of one contact (module docs).
+    ///
+    /// The twelve perturbed evaluations give bitwise the forces [`Self::contact`] gives at
+    /// the perturbed DOFs; they only share work: a translation moves a polygon without
+    /// rotating it, so its rotated body-frame vertices are computed once per particle (the
+    /// same `x + R v` sums as [`Self::placed_into`]), and the overlap kernel is handed the
+    /// crossing topology of the previous evaluation as a witness ([`overlap_witnessed`]:
+    /// checked exactly, a perturbation of 1e-7 diameters almost never changes it, and the
+    /// result does not depend on the witness).
     fn contact_tangent(
         &self,
         law: &ContactLaw,
         p: &ContactCandidate,
         qe: &[f64; 6],
+        scratch: &mut OverlapScratch,
     ) -> Matrix6<f64> {
         let hx = FD_STEP * 0.5 * (self.d[p.i] + self.d[p.j]);
+        let rotated = |k: usize, phi: f64, out: &mut [Vec2; MAX_VERTICES]| {
+            let (s, c) = phi.sin_cos();
+            let lv = self.local_vertices(k);
+            for (o, v) in out.iter_mut().zip(lv) {
+                *o = rot(s, c, v);
+            }
+            lv.len()
+        };
+        let mut ra = [Vec2::zeros(); MAX_VERTICES];
+        let mut rb = [Vec2::zeros(); MAX_VERTICES];
+        let na = rotated(p.i, qe[2], &mut ra);
+        let nb = rotated(p.j, qe[5], &mut rb);
+        let mut witness = OverlapWitness::Unknown;
+        let mut a = [Vec2::zeros(); MAX_VERTICES];
+        let mut b = [Vec2::zeros(); MAX_VERTICES];
+        let mut eval = |q: &[f64; 6], witness: &mut OverlapWitness| -> [f64; 6] {
+            let (ui, uj) = (Vec2::new(q[0], q[1]), Vec2::new(q[3], q[4]));
+            let (xi, xj) = (self.x0[p.i] + ui, self.x0[p.j] + uj);
+            if (xj - xi).norm() >= self.radius[p.i] + self.radius[p.j] {
+                return [0.0; 6];
+            }
+            // Rotation perturbations re-place that particle, translations shift the rotated
+            // vertices: either way the vertices are those of `placed_into`, bitwise.
+            if q[2] == qe[2] {
+                for (o, r) in a.iter_mut().zip(&ra[..na]) {
+                    *o = xi + r;
+                }
+            } else {
+                self.placed_into(p.i, ui, q[2], &mut a);
+            }
+            if q[5] == qe[5] {
+                for (o, r) in b.iter_mut().zip(&rb[..nb]) {
+                    *o = xj + r;
+                }
+            } else {
+                self.placed_into(p.j, uj, q[5], &mut b);
+            }
+            let (a, b) = (&a[..na], &b[..nb]);
+            let (ab, bb) = (boxed(a), boxed(b));
+            overlap_witnessed(scratch, a, &ab, b, &bb, witness)
+                .map_or([0.0; 6], |ov| self.pair_force(law, p, xi, xj, &ov).r)
+        };
         let mut k = Matrix6::zeros();
         for c in 0..6 {
             let h = if c % 3 == 2 { FD_STEP } else { hx };
@@ -697,14 +775,22 @@ impl StaticModel {
             let mut qm = *qe;
             qp[c] += h;
             qm[c] -= h;
-            let rp = self.contact(law, p, &qp).map_or([0.0; 6], |x| x.r);
-            let rm = self.contact(law, p, &qm).map_or([0.0; 6], |x| x.r);
+            let rp = eval(&qp, &mut witness);
+            let rm = eval(&qm, &mut witness);
             for r in 0..6 {
                 k[(r, c)] = (rp[r] - rm[r]) / (2.0 * h);
             }
         }
         k
     }
+}
+
+/// Bounding box `[x_min, y_min, x_max, y_max]` of placed vertices, as the overlap kernel takes
+/// it.
+#[inline]
+fn boxed(v: &[Vec2]) -> [f64; 4] {
+    let (lo, hi) = bounding_box(v);
+    [lo.x, lo.y, hi.x, hi.y]
 }
 
 struct PairForce {
@@ -755,4 +841,69 @@ fn polygon_distance(a: &[Vec2], ca: Vec2, b: &[Vec2], cb: Vec2) -> f64 {
         }
     }
     d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shared-work central differences of [`StaticModel::contact_tangent`] equal, bitwise,
+    /// the plain ones: twelve independent [`StaticModel::contact`] calls at the perturbed DOFs.
+    /// Two irregular polygons in contact, over a sweep of relative placements and rotations
+    /// (thin and deep overlaps, every vertex count of the crossing chains).
+    #[test]
+    fn contact_tangent_equals_plain_central_differences_bitwise() {
+        let a = Polygon::regular(5, Vec2::new(0.0, 0.0), 1.0, 0.1).unwrap();
+        let b = Polygon::regular(7, Vec2::new(1.8, 0.05), 0.9, 0.3).unwrap();
+        let params = StaticsParams {
+            beam: None,
+            contact_stiffness: Some(2.0e4),
+            kinematics: BondKinematics::Linear,
+        };
+        let m = StaticModel::new(&[a, b], &[], params).unwrap();
+        let law = m.law.unwrap();
+        let p = m.contact_candidates()[0];
+        let mut scratch = OverlapScratch::default();
+        let mut checked = 0;
+        for k in 0..200 {
+            let t = k as f64 * 0.37;
+            let qe = [
+                0.05 * t.sin(),
+                0.2 * (1.3 * t).cos(),
+                0.4 * (0.7 * t).sin(),
+                -0.05 - 0.1 * (0.9 * t).sin().abs(),
+                0.1 * (1.1 * t).sin(),
+                -0.5 * (0.5 * t).cos(),
+            ];
+            if m.contact(&law, &p, &qe, &mut scratch).is_none() {
+                continue;
+            }
+            checked += 1;
+            let fast = m.contact_tangent(&law, &p, &qe, &mut scratch);
+            let hx = FD_STEP * 0.5 * (m.d[p.i] + m.d[p.j]);
+            for c in 0..6 {
+                let h = if c % 3 == 2 { FD_STEP } else { hx };
+                let (mut qp, mut qm) = (qe, qe);
+                qp[c] += h;
+                qm[c] -= h;
+                let mut fresh = OverlapScratch::default();
+                let rp = m
+                    .contact(&law, &p, &qp, &mut fresh)
+                    .map_or([0.0; 6], |x| x.r);
+                let rm = m
+                    .contact(&law, &p, &qm, &mut fresh)
+                    .map_or([0.0; 6], |x| x.r);
+                for r in 0..6 {
+                    let plain = (rp[r] - rm[r]) / (2.0 * h);
+                    assert_eq!(
+                        fast[(r, c)].to_bits(),
+                        plain.to_bits(),
+                        "placement {k}, entry ({r}, {c}): {} vs {plain}",
+                        fast[(r, c)]
+                    );
+                }
+            }
+        }
+        assert!(checked >= 100, "only {checked} placements in contact");
+    }
 }
