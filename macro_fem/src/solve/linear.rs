@@ -13,6 +13,7 @@
 //! round identically on different thread counts, and the element loop already uses the cores.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{self, LltRef, SymbolicCholesky};
 use faer::sparse::linalg::lu::{self, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -63,6 +64,13 @@ pub enum Ordering<'a> {
 /// leaves of 2048 give 7.9e9 flops and 3 % fewer entries than AMD at a third of the cost.
 /// On the T6/T3 mesh of the same n it gives 11 % more entries and 7 % more flops than AMD.
 pub const ND_LEAF: usize = 2048;
+
+/// When the sparse LU takes faer's supernodal factorization instead of its simplicial one:
+/// at a flop-per-entry ratio of the factors above half of faer's default (0.5 × 40). The
+/// faer default keeps the simplicial kernel for the FE² macro tangents (440 free DOFs of Q4/Q4,
+/// flops/nnz between 20 and 40), where the supernodal one is 2.9× faster: the default scene's
+/// 546 factorizations take 0.25 s instead of 0.73 s (1.34 → 0.46 ms each).
+const LU_SUPERNODAL_THRESHOLD: SupernodalThreshold = SupernodalThreshold(0.5);
 
 /// A reusable sparse factorization of one pattern.
 pub struct LinearSolver {
@@ -148,7 +156,11 @@ impl LinearSolver {
                 req,
             )
         } else {
-            let s = lu::factorize_symbolic_lu(sym, Default::default()).map_err(fail)?;
+            let params = lu::LuSymbolicParams {
+                supernodal_flop_ratio_threshold: LU_SUPERNODAL_THRESHOLD,
+                ..Default::default()
+            };
+            let s = lu::factorize_symbolic_lu(sym, params).map_err(fail)?;
             let req = s
                 .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default())
                 .or(s.solve_in_place_scratch::<f64>(1, Par::Seq));
