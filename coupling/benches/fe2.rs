@@ -18,6 +18,7 @@
 
 use coupling::fe2::{self, LoadPath, Setup};
 use coupling::output::with_threads;
+use coupling::rve::material::TaskTime;
 use coupling::scene::fe2::Fe2Scene;
 use coupling::scene::{self, Override, SceneSource};
 use std::fmt::Write as _;
@@ -26,7 +27,7 @@ use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
 
 const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
-const REPEATS: usize = 3;
+const REPEATS: usize = 5;
 const STEPS_B: usize = 12;
 const LAMBDA_C: f64 = 0.03;
 
@@ -55,6 +56,34 @@ struct Stages {
     break_pass: f64,
     /// Search for the next critical bond (parallel over the points).
     critical: f64,
+    /// The least time per step two threads could take (`balanced_bound`).
+    best_two: f64,
+}
+
+/// The least wall time two threads could take for the parallel stages of a 1-thread run,
+/// from its task times: each parallel region (an RVE evaluation pass of one macro assembly,
+/// one break pass) takes at least half its work and at least its longest task, whatever the
+/// scheduling. On one thread rayon runs a region's tasks in index order, so a region ends
+/// where the Gauss-point index stops increasing (or the stage changes). The critical-bond
+/// search (about 3 % of a step) is not traced and counted as perfectly balanced.
+fn balanced_bound(tasks: &[TaskTime]) -> f64 {
+    let mut total = 0.0;
+    let mut k = 0;
+    while k < tasks.len() {
+        let (mut sum, mut max) = (0u64, 0u64);
+        let mut e = k;
+        while e < tasks.len()
+            && tasks[e].stage == tasks[k].stage
+            && (e == k || tasks[e].index > tasks[e - 1].index)
+        {
+            sum += tasks[e].ns;
+            max = max.max(tasks[e].ns);
+            e += 1;
+        }
+        total += (0.5 * sum as f64).max(max as f64);
+        k = e;
+    }
+    total * 1e-9
 }
 
 impl Stages {
@@ -76,11 +105,15 @@ fn counters(su: &Setup) -> [u64; 4] {
 }
 
 /// Wall time per step of `STEPS_B` event-driven steps (setup excluded), the broken bonds, and
-/// the stage times per step.
-fn time_per_step(su: &Setup, threads: usize) -> (f64, usize, Stages) {
+/// the stage times per step; with `trace` (on one thread) also the balanced bound, from a run
+/// whose task recording makes it slightly slower than the timed ones.
+fn time_per_step(su: &Setup, threads: usize, trace: bool) -> (f64, usize, Stages) {
     let mut opts = su.options;
     opts.max_steps = STEPS_B;
     let c0 = counters(su);
+    let tasks = &su.material.counters.tasks;
+    tasks.take();
+    tasks.record(trace);
     with_threads(threads, || {
         let t = Instant::now();
         let (s, _) = fe2::drive(
@@ -96,14 +129,28 @@ fn time_per_step(su: &Setup, threads: usize) -> (f64, usize, Stages) {
         let total = t.elapsed().as_secs_f64() / n;
         let c1 = counters(su);
         let d = |i: usize| (c1[i] - c0[i]) as f64 * 1e-9 / n;
-        let st = Stages {
+        tasks.record(false);
+        let parallel_best = balanced_bound(&tasks.take()) / n;
+        let mut st = Stages {
             total,
             evaluation: d(0),
             macro_other: (d(1) - d(0)).max(0.0),
             break_pass: d(2),
             critical: d(3),
+            best_two: 0.0,
         };
+        st.best_two = st.serial() + parallel_best + 0.5 * st.critical;
         (total, fe2::broken_bonds(&s.committed), st)
+    })
+}
+
+/// Time per step of each of two independent 1-thread runs (`a` and its twin `b`, the same
+/// configuration) side by side on two OS threads: the mean of the two.
+fn concurrent_pair(a: &Setup, b: &Setup) -> f64 {
+    std::thread::scope(|sc| {
+        let h = sc.spawn(|| time_per_step(b, 1, false).0);
+        let ta = time_per_step(a, 1, false).0;
+        0.5 * (ta + h.join().expect("twin run"))
     })
 }
 
@@ -165,13 +212,13 @@ fn main() {
     let c_only = std::env::args().any(|a| a == "--c-only");
     // (b)
     let mut csv = String::from(
-        "nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,broken_bonds,rve_eval_s,macro_other_s,break_pass_s,critical_s,serial_fraction,predicted_efficiency\n",
+        "nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,broken_bonds,rve_eval_s,macro_other_s,break_pass_s,critical_s,serial_fraction,predicted_efficiency,attainable_efficiency,two_core_throughput\n",
     );
     if !c_only {
         let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
         writeln!(md, "### (b) FE² wall time per load step ({STEPS_B} event-driven steps of the default scene, medians of {REPEATS}; load average at the start: {})\n", load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")).unwrap();
-        md.push_str("Stages on 1 thread (ms per step): RVE evaluations (parallel), the rest of the macro Newton solves (assembly scatter, factorization, solve, commit: serial), break passes and the critical-bond search (parallel); serial fraction s = the remainder over the total, predicted 2-thread efficiency 1/(1 + s) (Amdahl, perfect balance of the parallel part).\n\n");
-        md.push_str("| mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken | RVE eval (ms) | macro rest (ms) | break passes (ms) | critical search (ms) | serial fraction | predicted efficiency |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        md.push_str("Stages on 1 thread (ms per step): RVE evaluations (parallel), the rest of the macro Newton solves (assembly scatter, factorization, solve, commit: serial), break passes and the critical-bond search (parallel); serial fraction s = the remainder over the total, predicted 2-thread efficiency 1/(1 + s) (Amdahl, perfect balance of the parallel part); attainable efficiency t₁ / (2 t₂*) with t₂* the serial remainder plus, for every parallel region (one macro assembly's RVE evaluations, one break pass), the larger of half its work and its longest task (the 1-thread run's task times: the best any scheduler could do with one Gauss point per task); two-core throughput t₁ / t_pair, with t_pair the time per step of each of two independent 1-thread runs of the same configuration side by side (one per core): what the machine's two cores give this code when both are busy, the ceiling of any 2-thread efficiency.\n\n");
+        md.push_str("| mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken | RVE eval (ms) | macro rest (ms) | break passes (ms) | critical search (ms) | serial fraction | predicted efficiency | attainable efficiency | two-core throughput |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     }
     let mut scaling: Vec<meshes::plot::Series> = Vec::new();
     for size in [5u32, 7, 9] {
@@ -188,13 +235,21 @@ fn main() {
             let mut t2 = Vec::new();
             let mut stages = Vec::new();
             let mut nb = 0;
+            // Warm-up: the realization's pool gets a solver workspace per thread (symbolic
+            // analyses, held factorizations) on first use, which no timed run should pay.
+            time_per_step(&su, 2, false);
+            // A twin of the set-up for the throughput reference: two 1-thread runs at once.
+            let twin = setup(1, &sets(nx, size));
+            time_per_step(&twin, 1, false);
+            let mut tc = Vec::new();
             for _ in 0..REPEATS {
-                let r1 = time_per_step(&su, 1);
+                let r1 = time_per_step(&su, 1, false);
                 t1.push(r1.0);
                 stages.push(r1.2);
-                let r = time_per_step(&su, 2);
+                let r = time_per_step(&su, 2, false);
                 t2.push(r.0);
                 nb = r.1;
+                tc.push(concurrent_pair(&su, &twin));
             }
             // The stage split of the median 1-thread run.
             stages.sort_by(|a, b| a.total.total_cmp(&b.total));
@@ -203,13 +258,18 @@ fn main() {
             let eff = m1 / (2.0 * m2);
             let sf = st.serial() / st.total;
             let pred = 1.0 / (1.0 + sf);
+            // What two busy cores give this code at all: the 1-thread time over the time of
+            // each of two independent 1-thread runs side by side.
+            let throughput = m1 / median(tc);
+            let traced = time_per_step(&su, 1, true).2;
+            let attainable = traced.total / (2.0 * traced.best_two);
             eprintln!(
-                "(b) {nx}x{} RVE_{size}: {m1:.4} s / {m2:.4} s per step, efficiency {eff:.3}; 1 thread: {st:?}, serial fraction {sf:.3}, predicted efficiency {pred:.3}",
+                "(b) {nx}x{} RVE_{size}: {m1:.4} s / {m2:.4} s per step, efficiency {eff:.3}; 1 thread: {st:?}, serial fraction {sf:.3}, predicted efficiency {pred:.3}, attainable {attainable:.3}, two-core throughput {throughput:.3}",
                 2 * nx
             );
             writeln!(
                 csv,
-                "{nx},{},{ngp},{size},{np},{m1:.6},{m2:.6},{:.4},{eff:.4},{nb},{:.6},{:.6},{:.6},{:.6},{sf:.4},{pred:.4}",
+                "{nx},{},{ngp},{size},{np},{m1:.6},{m2:.6},{:.4},{eff:.4},{nb},{:.6},{:.6},{:.6},{:.6},{sf:.4},{pred:.4},{attainable:.4},{throughput:.4}",
                 2 * nx,
                 m1 / m2,
                 st.evaluation,
@@ -221,7 +281,7 @@ fn main() {
             let ms = |x: f64| format!("{:.2}", 1e3 * x);
             writeln!(
                 md,
-                "| {nx}×{} | {ngp} | RVE_{size} | {np} | {m1:.4} | {m2:.4} | {:.2} | {:.0} % | {nb} | {} | {} | {} | {} | {:.2} | {:.0} % |",
+                "| {nx}×{} | {ngp} | RVE_{size} | {np} | {m1:.4} | {m2:.4} | {:.2} | {:.0} % | {nb} | {} | {} | {} | {} | {:.2} | {:.0} % | {:.0} % | {:.0} % |",
                 2 * nx,
                 m1 / m2,
                 100.0 * eff,
@@ -230,7 +290,9 @@ fn main() {
                 ms(st.break_pass),
                 ms(st.critical),
                 sf,
-                100.0 * pred
+                100.0 * pred,
+                100.0 * attainable,
+                100.0 * throughput
             )
             .unwrap();
             xs.push(ngp as f64);

@@ -118,6 +118,50 @@ pub struct Counters {
     pub macro_ns: AtomicU64,
     pub break_pass_ns: AtomicU64,
     pub critical_ns: AtomicU64,
+    /// Per-task times of the parallel stages, kept only while [`Counters::trace_tasks`] is
+    /// set (benchmarks: the load balance a thread pool could reach at best).
+    pub tasks: TaskTrace,
+}
+
+/// One task of a parallel stage: an RVE evaluation or one point's break pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TaskTime {
+    pub stage: TaskStage,
+    /// The Gauss point.
+    pub index: usize,
+    pub ns: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TaskStage {
+    Evaluation,
+    BreakPass,
+}
+
+/// The recorder of [`TaskTime`]s: off unless switched on, and then one short lock per task.
+#[derive(Debug, Default)]
+pub struct TaskTrace {
+    on: std::sync::atomic::AtomicBool,
+    tasks: std::sync::Mutex<Vec<TaskTime>>,
+}
+
+impl TaskTrace {
+    /// Starts (or stops) recording.
+    pub fn record(&self, on: bool) {
+        self.on.store(on, Ordering::Relaxed);
+    }
+
+    /// The tasks recorded so far, in completion order; clears the record.
+    pub fn take(&self) -> Vec<TaskTime> {
+        std::mem::take(&mut *self.tasks.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+
+    fn push(&self, stage: TaskStage, index: usize, ns: u64) {
+        if self.on.load(Ordering::Relaxed) {
+            let mut t = self.tasks.lock().unwrap_or_else(|e| e.into_inner());
+            t.push(TaskTime { stage, index, ns });
+        }
+    }
 }
 
 /// Nanoseconds since `t`, for the counters.
@@ -252,9 +296,11 @@ impl RveMaterial {
             &mut trial.config,
         )
         .inspect(|_| {
+            let ns = elapsed_ns(t0);
+            self.counters.evaluation_ns.fetch_add(ns, Ordering::Relaxed);
             self.counters
-                .evaluation_ns
-                .fetch_add(elapsed_ns(t0), Ordering::Relaxed);
+                .tasks
+                .push(TaskStage::Evaluation, gp.index, ns);
         })
         .map_err(|e| {
             self.counters.failures.fetch_add(1, Ordering::Relaxed);
@@ -311,7 +357,14 @@ impl RveMaterial {
         let results: Vec<Result<(usize, bool), MaterialError>> = states
             .par_iter_mut()
             .enumerate()
-            .map(|(k, st)| self.break_point(k, st))
+            .map(|(k, st)| {
+                let t = std::time::Instant::now();
+                let r = self.break_point(k, st);
+                self.counters
+                    .tasks
+                    .push(TaskStage::BreakPass, k, elapsed_ns(t));
+                r
+            })
             .collect();
         let mut pass = BreakPass::default();
         for r in results {
