@@ -22,6 +22,7 @@
 //! `F` the interaction forces and moments on a particle; equilibrium of a free DOF is `r = 0`
 //! and the reaction that holds a prescribed DOF (the load from outside) is `r` there.
 
+mod dual;
 pub mod model;
 pub mod newton;
 pub mod relax;

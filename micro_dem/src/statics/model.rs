@@ -26,12 +26,17 @@
 //! are closer than [`CONTACT_GAP`] mean diameters (the Voronoi neighbours and the
 //! corner-touching cells): an RVE under small strain never brings farther particles together.
 //!
-//! The contact tangent is the central difference of the pair's exact 6-DOF force vector
-//! (step [`FD_STEP`] of the pair's diameter, resp. radians): the overlap's shear line moves
-//! with the crossing edges, whose analytic derivative is not available; the element-level
-//! difference is accurate to about 1e-9 relative (round-off of the overlap area over the
-//! step), far below the tolerances the condensed tangent is checked against.
+//! The contact tangent is exact: the force is differentiated forward (six derivative lanes)
+//! through the overlap's construction from its topology — the two boundary crossings P1, P2
+//! where the edge lines named by the overlap witness meet, the shoelace area over P1, the
+//! chain of the second polygon, P2, the chain of the first — with every vertex moving rigidly
+//! with its particle. It agrees with central differences to their round-off, 1e-9 of the
+//! largest entry (unit tests). Overlaps without a two-crossing topology (containment, shared
+//! edges, four crossings, near-degenerate contacts) fall back to the central difference of the
+//! force (step [`FD_STEP`] of the pair's diameter, resp. radians), accurate to about 1e-9
+//! relative as well.
 
+use super::dual::{DVec, Dual};
 use crate::bond::InvalidParams;
 use crate::bond::beam::{Beam, BeamDeformation, BeamEnds, BeamMaterial, BreakCheck, BreakingRule};
 use crate::contact::law::{Body, ContactLaw};
@@ -709,7 +714,164 @@ impl StaticModel {
         }
     }
 
-    /// Central-difference tangent of one contact (module docs).
+    /// Tangent of one contact, ∂r/∂q_e (module docs): exact, by forward differentiation of
+    /// the force (3.1)–(3.3) at rest through the overlap's construction from its topology —
+    /// P1 and P2 the crossings of the edge lines named by the overlap witness, the area the
+    /// shoelace sum over P1, the chain of `b`, P2, the chain of `a` — with the vertices moving
+    /// rigidly with their particles (∂x/∂u = I, ∂x/∂φ = e₃ × (x − x_c)). For an overlap without
+    /// that topology (containment, shared edges, four crossings, a near-degenerate contact) the
+    /// tangent is the central difference of [`Self::contact_tangent_differences`].
+    fn contact_tangent(
+        &self,
+        law: &ContactLaw,
+        p: &ContactCandidate,
+        qe: &[f64; 6],
+        scratch: &mut OverlapScratch,
+    ) -> Matrix6<f64> {
+        let (ui, uj) = (Vec2::new(qe[0], qe[1]), Vec2::new(qe[3], qe[4]));
+        let (xi, xj) = (self.x0[p.i] + ui, self.x0[p.j] + uj);
+        let mut ra = [Vec2::zeros(); MAX_VERTICES];
+        let mut rb = [Vec2::zeros(); MAX_VERTICES];
+        let na = self.rotated_into(p.i, qe[2], &mut ra);
+        let nb = self.rotated_into(p.j, qe[5], &mut rb);
+        let mut a = [Vec2::zeros(); MAX_VERTICES];
+        let mut b = [Vec2::zeros(); MAX_VERTICES];
+        for (o, r) in a.iter_mut().zip(&ra[..na]) {
+            *o = xi + r;
+        }
+        for (o, r) in b.iter_mut().zip(&rb[..nb]) {
+            *o = xj + r;
+        }
+        let (av, bv) = (&a[..na], &b[..nb]);
+        let mut witness = OverlapWitness::Unknown;
+        let hit = overlap_witnessed(scratch, av, &boxed(av), bv, &boxed(bv), &mut witness);
+        if let (Some(_), OverlapWitness::Crossings(topo)) = (hit, witness) {
+            let pair = PairGeometry {
+                xi,
+                xj,
+                a: av,
+                b: bv,
+                ra: &ra[..na],
+                rb: &rb[..nb],
+            };
+            if let Some(k) = self.contact_tangent_exact(law, p, &pair, topo) {
+                return k;
+            }
+        }
+        self.contact_tangent_differences(law, p, qe, scratch)
+    }
+
+    /// Body-frame vertices of particle `k` rotated by `phi` (without the translation).
+    fn rotated_into(&self, k: usize, phi: f64, out: &mut [Vec2; MAX_VERTICES]) -> usize {
+        let (s, c) = phi.sin_cos();
+        let lv = self.local_vertices(k);
+        for (o, v) in out.iter_mut().zip(lv) {
+            *o = rot(s, c, v);
+        }
+        lv.len()
+    }
+
+    /// The exact contact tangent of [`Self::contact_tangent`] for the two-crossing topology
+    /// `[i1, j1, i2, j2]` (an [`OverlapWitness::Crossings`] of the call (a, b)); `None` if the
+    /// construction degenerates (then the caller differentiates numerically).
+    // `!(x > 0.0)` rather than `x <= 0.0`: a NaN must take the fall-back.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    fn contact_tangent_exact(
+        &self,
+        law: &ContactLaw,
+        p: &ContactCandidate,
+        g: &PairGeometry<'_>,
+        topo: [u8; 4],
+    ) -> Option<Matrix6<f64>> {
+        let (n, m) = (g.a.len(), g.b.len());
+        let [i1, j1, i2, j2] = topo.map(usize::from);
+        if i1 >= n || i2 >= n || j1 >= m || j2 >= m {
+            return None;
+        }
+        let next = |k: usize, len: usize| if k + 1 == len { 0 } else { k + 1 };
+        // A vertex x = x_c + R(φ) l of the particle whose DOFs start at `lane`.
+        let vertex = |lane: usize, x: Vec2, r: Vec2| {
+            let mut dx = [0.0; 6];
+            let mut dy = [0.0; 6];
+            dx[lane] = 1.0;
+            dx[lane + 2] = -r.y;
+            dy[lane + 1] = 1.0;
+            dy[lane + 2] = r.x;
+            DVec {
+                x: Dual { v: x.x, d: dx },
+                y: Dual { v: x.y, d: dy },
+            }
+        };
+        let va = |k: usize| vertex(0, g.a[k], g.ra[k]);
+        let vb = |k: usize| vertex(3, g.b[k], g.rb[k]);
+        // The crossing of the line a0 a1 with the line q r.
+        let crossing = |a0: DVec, a1: DVec, q: DVec, r: DVec| -> Option<DVec> {
+            let f = a1.sub(a0);
+            let e = r.sub(q);
+            let den = f.cross(e);
+            if !(den.v != 0.0) {
+                return None;
+            }
+            Some(a0.add(f.scale(q.sub(a0).cross(e) / den)))
+        };
+        let p1 = crossing(va(i1), va(next(i1, n)), vb(j1), vb(next(j1, m)))?;
+        let p2 = crossing(va(i2), va(next(i2, n)), vb(j2), vb(next(j2, m)))?;
+        // Shoelace about P1 over P1, b_{j1+1} … b_{j2}, P2, a_{i2+1} … a_{i1}.
+        let ns = if i1 >= i2 { i1 - i2 } else { i1 + n - i2 };
+        let nc = if j2 >= j1 { j2 - j1 } else { j2 + m - j1 };
+        let mut twice = Dual::c(0.0);
+        let mut prev = p1;
+        let mut add = |v: DVec| {
+            twice = twice + prev.sub(p1).cross(v.sub(p1));
+            prev = v;
+        };
+        let mut k = j1;
+        for _ in 0..nc {
+            k = next(k, m);
+            add(vb(k));
+        }
+        add(p2);
+        let mut k = i2;
+        for _ in 0..ns {
+            k = next(k, n);
+            add(va(k));
+        }
+        let area = 0.5 * twice;
+        if !(area.v > 0.0) {
+            return None;
+        }
+        // The force of ContactLaw::force at rest (no viscous or friction part).
+        let chord = p2.sub(p1);
+        let len = (chord.x * chord.x + chord.y * chord.y).sqrt();
+        if !(len.v > 0.0) {
+            return None;
+        }
+        let mut t = DVec {
+            x: chord.x / len,
+            y: chord.y / len,
+        };
+        let r = g.xj - g.xi;
+        if -t.y.v * r.x + t.x.v * r.y < 0.0 {
+            t = DVec { x: -t.x, y: -t.y };
+        }
+        let nrm = DVec { x: -t.y, y: t.x };
+        let inv_dc = 1.0 / self.d[p.i] + 1.0 / self.d[p.j];
+        let f_n = (law.e_p * inv_dc) * area;
+        let f = nrm.scale(f_n);
+        let mid = p1.add(p2).scale(Dual::c(0.5));
+        let centre = |lane: usize, x: Vec2| DVec {
+            x: Dual::with(x.x, lane, 1.0),
+            y: Dual::with(x.y, lane + 1, 1.0),
+        };
+        let neg_f = DVec { x: -f.x, y: -f.y };
+        let moment_i = mid.sub(centre(0, g.xi)).cross(neg_f);
+        let moment_j = mid.sub(centre(3, g.xj)).cross(f);
+        let res = [f.x, f.y, -moment_i, -f.x, -f.y, -moment_j];
+        Some(Matrix6::from_fn(|row, col| res[row].d[col]))
+    }
+
+    /// Central-difference tangent of one contact: the fall-back of [`Self::contact_tangent`]
+    /// where the overlap has no two-crossing topology to differentiate.
     ///
     /// The twelve perturbed evaluations give bitwise the forces [`Self::contact`] gives at
     /// the perturbed DOFs; they only share work: a translation moves a polygon without
@@ -718,7 +880,7 @@ impl StaticModel {
     /// crossing topology of the previous evaluation as a witness ([`overlap_witnessed`]:
     /// checked exactly, a perturbation of 1e-7 diameters almost never changes it, and the
     /// result does not depend on the witness).
-    fn contact_tangent(
+    fn contact_tangent_differences(
         &self,
         law: &ContactLaw,
         p: &ContactCandidate,
@@ -785,6 +947,16 @@ impl StaticModel {
     }
 }
 
+/// The placed polygons of a contact pair and their rotated body-frame vertices.
+struct PairGeometry<'g> {
+    xi: Vec2,
+    xj: Vec2,
+    a: &'g [Vec2],
+    b: &'g [Vec2],
+    ra: &'g [Vec2],
+    rb: &'g [Vec2],
+}
+
 /// Bounding box `[x_min, y_min, x_max, y_max]` of placed vertices, as the overlap kernel takes
 /// it.
 #[inline]
@@ -847,12 +1019,10 @@ fn polygon_distance(a: &[Vec2], ca: Vec2, b: &[Vec2], cb: Vec2) -> f64 {
 mod tests {
     use super::*;
 
-    /// The shared-work central differences of [`StaticModel::contact_tangent`] equal, bitwise,
-    /// the plain ones: twelve independent [`StaticModel::contact`] calls at the perturbed DOFs.
-    /// Two irregular polygons in contact, over a sweep of relative placements and rotations
-    /// (thin and deep overlaps, every vertex count of the crossing chains).
-    #[test]
-    fn contact_tangent_equals_plain_central_differences_bitwise() {
+    /// Two irregular polygons with a contact law, and a sweep of relative placements and
+    /// rotations (thin and deep overlaps, chains of every length) of which those in contact are
+    /// handed to `check`; asserts that at least 100 of the 200 are.
+    fn sweep(check: impl Fn(&StaticModel, &ContactLaw, &ContactCandidate, &[f64; 6], usize)) {
         let a = Polygon::regular(5, Vec2::new(0.0, 0.0), 1.0, 0.1).unwrap();
         let b = Polygon::regular(7, Vec2::new(1.8, 0.05), 0.9, 0.3).unwrap();
         let params = StaticsParams {
@@ -875,35 +1045,79 @@ mod tests {
                 0.1 * (1.1 * t).sin(),
                 -0.5 * (0.5 * t).cos(),
             ];
-            if m.contact(&law, &p, &qe, &mut scratch).is_none() {
-                continue;
-            }
-            checked += 1;
-            let fast = m.contact_tangent(&law, &p, &qe, &mut scratch);
-            let hx = FD_STEP * 0.5 * (m.d[p.i] + m.d[p.j]);
-            for c in 0..6 {
-                let h = if c % 3 == 2 { FD_STEP } else { hx };
-                let (mut qp, mut qm) = (qe, qe);
-                qp[c] += h;
-                qm[c] -= h;
-                let mut fresh = OverlapScratch::default();
-                let rp = m
-                    .contact(&law, &p, &qp, &mut fresh)
-                    .map_or([0.0; 6], |x| x.r);
-                let rm = m
-                    .contact(&law, &p, &qm, &mut fresh)
-                    .map_or([0.0; 6], |x| x.r);
-                for r in 0..6 {
-                    let plain = (rp[r] - rm[r]) / (2.0 * h);
-                    assert_eq!(
-                        fast[(r, c)].to_bits(),
-                        plain.to_bits(),
-                        "placement {k}, entry ({r}, {c}): {} vs {plain}",
-                        fast[(r, c)]
-                    );
-                }
+            if m.contact(&law, &p, &qe, &mut scratch).is_some() {
+                checked += 1;
+                check(&m, &law, &p, &qe, k);
             }
         }
         assert!(checked >= 100, "only {checked} placements in contact");
+    }
+
+    /// The plain central differences of the pair force: twelve independent
+    /// [`StaticModel::contact`] calls at the perturbed DOFs.
+    fn plain_differences(
+        m: &StaticModel,
+        law: &ContactLaw,
+        p: &ContactCandidate,
+        qe: &[f64; 6],
+    ) -> Matrix6<f64> {
+        let hx = FD_STEP * 0.5 * (m.d[p.i] + m.d[p.j]);
+        let mut fresh = OverlapScratch::default();
+        let mut k = Matrix6::zeros();
+        for c in 0..6 {
+            let h = if c % 3 == 2 { FD_STEP } else { hx };
+            let (mut qp, mut qm) = (*qe, *qe);
+            qp[c] += h;
+            qm[c] -= h;
+            let rp = m.contact(law, p, &qp, &mut fresh).map_or([0.0; 6], |x| x.r);
+            let rm = m.contact(law, p, &qm, &mut fresh).map_or([0.0; 6], |x| x.r);
+            for r in 0..6 {
+                k[(r, c)] = (rp[r] - rm[r]) / (2.0 * h);
+            }
+        }
+        k
+    }
+
+    /// The shared-work central differences (the fall-back) equal the plain ones bitwise.
+    #[test]
+    fn contact_differences_equal_plain_central_differences_bitwise() {
+        sweep(|m, law, p, qe, k| {
+            let fast = m.contact_tangent_differences(law, p, qe, &mut OverlapScratch::default());
+            let plain = plain_differences(m, law, p, qe);
+            for (r, c) in (0..6).flat_map(|r| (0..6).map(move |c| (r, c))) {
+                assert_eq!(
+                    fast[(r, c)].to_bits(),
+                    plain[(r, c)].to_bits(),
+                    "placement {k}, entry ({r}, {c}): {} vs {}",
+                    fast[(r, c)],
+                    plain[(r, c)]
+                );
+            }
+        });
+    }
+
+    /// The exact contact tangent equals the central differences to their own accuracy: the
+    /// truncation error O(h²) with h = 1e-7 diameters is ~1e-14, the round-off of the force
+    /// over 2h about ε/h ≈ 1e-9 of the largest entry; bound 1e-7 of the largest entry. Every
+    /// placement of the sweep takes the exact path (two-crossing overlaps), and the tangent is
+    /// not symmetric in general (the moment arms move with the contact point) — so the check
+    /// covers all 36 entries.
+    #[test]
+    fn exact_contact_tangent_equals_central_differences() {
+        let worst = std::cell::Cell::new(0.0f64);
+        sweep(|m, law, p, qe, k| {
+            let exact = m.contact_tangent(law, p, qe, &mut OverlapScratch::default());
+            let plain = plain_differences(m, law, p, qe);
+            let scale = plain.amax();
+            let err = (exact - plain).amax() / scale;
+            worst.set(worst.get().max(err));
+            assert!(err <= 1e-7, "placement {k}: relative difference {err:.2e}");
+            // The exact path was taken: the fall-back would equal the differences bitwise.
+            assert!(exact != plain, "placement {k}: the fall-back was taken");
+        });
+        println!(
+            "worst relative difference to central differences: {:.2e}",
+            worst.get()
+        );
     }
 }
