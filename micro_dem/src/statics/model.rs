@@ -736,12 +736,8 @@ impl StaticModel {
         let nb = self.rotated_into(p.j, qe[5], &mut rb);
         let mut a = [Vec2::zeros(); MAX_VERTICES];
         let mut b = [Vec2::zeros(); MAX_VERTICES];
-        for (o, r) in a.iter_mut().zip(&ra[..na]) {
-            *o = xi + r;
-        }
-        for (o, r) in b.iter_mut().zip(&rb[..nb]) {
-            *o = xj + r;
-        }
+        shifted(xi, &ra[..na], &mut a);
+        shifted(xj, &rb[..nb], &mut b);
         let (av, bv) = (&a[..na], &b[..nb]);
         let mut witness = OverlapWitness::Unknown;
         let hit = overlap_witnessed(scratch, av, &boxed(av), bv, &boxed(bv), &mut witness);
@@ -888,18 +884,10 @@ impl StaticModel {
         scratch: &mut OverlapScratch,
     ) -> Matrix6<f64> {
         let hx = FD_STEP * 0.5 * (self.d[p.i] + self.d[p.j]);
-        let rotated = |k: usize, phi: f64, out: &mut [Vec2; MAX_VERTICES]| {
-            let (s, c) = phi.sin_cos();
-            let lv = self.local_vertices(k);
-            for (o, v) in out.iter_mut().zip(lv) {
-                *o = rot(s, c, v);
-            }
-            lv.len()
-        };
         let mut ra = [Vec2::zeros(); MAX_VERTICES];
         let mut rb = [Vec2::zeros(); MAX_VERTICES];
-        let na = rotated(p.i, qe[2], &mut ra);
-        let nb = rotated(p.j, qe[5], &mut rb);
+        let na = self.rotated_into(p.i, qe[2], &mut ra);
+        let nb = self.rotated_into(p.j, qe[5], &mut rb);
         let mut witness = OverlapWitness::Unknown;
         let mut a = [Vec2::zeros(); MAX_VERTICES];
         let mut b = [Vec2::zeros(); MAX_VERTICES];
@@ -912,16 +900,12 @@ impl StaticModel {
             // Rotation perturbations re-place that particle, translations shift the rotated
             // vertices: either way the vertices are those of `placed_into`, bitwise.
             if q[2] == qe[2] {
-                for (o, r) in a.iter_mut().zip(&ra[..na]) {
-                    *o = xi + r;
-                }
+                shifted(xi, &ra[..na], &mut a);
             } else {
                 self.placed_into(p.i, ui, q[2], &mut a);
             }
             if q[5] == qe[5] {
-                for (o, r) in b.iter_mut().zip(&rb[..nb]) {
-                    *o = xj + r;
-                }
+                shifted(xj, &rb[..nb], &mut b);
             } else {
                 self.placed_into(p.j, uj, q[5], &mut b);
             }
@@ -955,6 +939,15 @@ struct PairGeometry<'g> {
     b: &'g [Vec2],
     ra: &'g [Vec2],
     rb: &'g [Vec2],
+}
+
+/// `x + r` for the rotated body-frame vertices `r`, into `out`: the vertices
+/// [`StaticModel::placed_into`] gives (bitwise: the same sums) for a particle centred at `x`.
+#[inline]
+fn shifted(x: Vec2, r: &[Vec2], out: &mut [Vec2]) {
+    for (o, r) in out.iter_mut().zip(r) {
+        *o = x + r;
+    }
 }
 
 /// Bounding box `[x_min, y_min, x_max, y_max]` of placed vertices, as the overlap kernel takes
