@@ -118,8 +118,8 @@ pub struct Counters {
     pub macro_ns: AtomicU64,
     pub break_pass_ns: AtomicU64,
     pub critical_ns: AtomicU64,
-    /// Per-task times of the parallel stages, kept only while [`Counters::trace_tasks`] is
-    /// set (benchmarks: the load balance a thread pool could reach at best).
+    /// Per-task times of the parallel stages, kept only while recording is switched on
+    /// ([`TaskTrace::record`]; benchmarks: the load balance a thread pool could reach at best).
     pub tasks: TaskTrace,
 }
 
@@ -132,9 +132,12 @@ pub struct TaskTime {
     pub ns: u64,
 }
 
+/// Which parallel stage a [`TaskTime`] belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TaskStage {
+    /// An RVE evaluation of a macro assembly ([`RveMaterial`] as a `Material`).
     Evaluation,
+    /// One point of [`RveMaterial::break_pass`].
     BreakPass,
 }
 
