@@ -23,7 +23,7 @@
 use super::average;
 use super::{Configuration, LinearCache, Order, Realization, RveResponse};
 use micro_dem::bond::beam::BeamDeformation;
-use micro_dem::geometry::{MAX_VERTICES, Vec2, overlap};
+use micro_dem::geometry::{MAX_VERTICES, OverlapScratch, Vec2, overlap_in};
 use micro_dem::statics::Breaking;
 use micro_dem::statics::{
     BreakEvent, Condensed, ElementKind, EquilibriumReport, Sink, Workspace, condense,
@@ -144,9 +144,13 @@ pub fn condensation_in(
 
 /// Whether any bond-free candidate pair overlaps at `q`.
 fn loose_contact(real: &Realization, q: &[f64]) -> bool {
+    if real.loose_pairs.is_empty() {
+        return false;
+    }
     let model = &real.model;
     let mut a = [Vec2::zeros(); MAX_VERTICES];
     let mut b = [Vec2::zeros(); MAX_VERTICES];
+    let mut scratch = OverlapScratch::default();
     real.loose_pairs.iter().any(|&k| {
         let p = model.contact_candidates()[k];
         let na = model.placed_into(
@@ -161,7 +165,7 @@ fn loose_contact(real: &Realization, q: &[f64]) -> bool {
             q[3 * p.j + 2],
             &mut b,
         );
-        overlap(&a[..na], &b[..nb]).is_some()
+        overlap_in(&mut scratch, &a[..na], &b[..nb]).is_some()
     })
 }
 

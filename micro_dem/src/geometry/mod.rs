@@ -9,7 +9,7 @@ mod polygon;
 pub use overlap::overlap_clipped_reference;
 pub use overlap::{
     Overlap, OverlapDetail, OverlapScratch, OverlapWitness, overlap, overlap_bounded,
-    overlap_detailed, overlap_detailed_with, overlap_with, overlap_witnessed,
+    overlap_detailed, overlap_detailed_with, overlap_in, overlap_with, overlap_witnessed,
 };
 pub use polygon::{Polygon, convex_hull, cross, perp};
 pub use polygon::{

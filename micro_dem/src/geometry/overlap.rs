@@ -150,6 +150,14 @@ pub fn overlap_with(
     overlap_detailed_with(scratch, a, a_box, b, b_box).map(|d| d.overlap)
 }
 
+/// [`overlap`] with caller-provided working memory: bitwise the same result, without
+/// clearing a fresh scratch (about 4 KB) at every call — for callers that test many pairs.
+#[inline]
+pub fn overlap_in(scratch: &mut OverlapScratch, a: &[Vec2], b: &[Vec2]) -> Option<Overlap> {
+    let (ab, bb) = (bounds(a), bounds(b));
+    overlap_with(scratch, a, &ab, b, &bb)
+}
+
 /// [`overlap_detailed`] with given bounding boxes and working memory.
 #[inline]
 pub fn overlap_detailed_with(

@@ -41,8 +41,8 @@ use crate::bond::InvalidParams;
 use crate::bond::beam::{Beam, BeamDeformation, BeamEnds, BeamMaterial, BreakCheck, BreakingRule};
 use crate::contact::law::{Body, ContactLaw};
 use crate::geometry::{
-    MAX_VERTICES, OverlapScratch, OverlapWitness, Polygon, Vec2, bounding_box, overlap,
-    overlap_detailed_with, overlap_witnessed,
+    MAX_VERTICES, OverlapScratch, OverlapWitness, Polygon, Vec2, bounding_box, overlap_in,
+    overlap_witnessed,
 };
 use nalgebra::{Matrix6, SMatrix};
 
@@ -522,6 +522,7 @@ impl StaticModel {
         }
         let mut a = [Vec2::zeros(); MAX_VERTICES];
         let mut b = [Vec2::zeros(); MAX_VERTICES];
+        let mut scratch = OverlapScratch::default();
         let mut n = 0;
         for p in &self.pairs {
             if let Some(k) = p.bond
@@ -537,7 +538,7 @@ impl StaticModel {
             }
             let na = self.placed_into(p.i, ui, q[3 * p.i + 2], &mut a);
             let nb = self.placed_into(p.j, uj, q[3 * p.j + 2], &mut b);
-            n += usize::from(overlap(&a[..na], &b[..nb]).is_some());
+            n += usize::from(overlap_in(&mut scratch, &a[..na], &b[..nb]).is_some());
         }
         n
     }
@@ -680,9 +681,7 @@ impl StaticModel {
         let mut b = [Vec2::zeros(); MAX_VERTICES];
         let na = self.placed_into(p.i, ui, qe[2], &mut a);
         let nb = self.placed_into(p.j, uj, qe[5], &mut b);
-        let (a, b) = (&a[..na], &b[..nb]);
-        let (ab, bb) = (boxed(a), boxed(b));
-        let ov = overlap_detailed_with(scratch, a, &ab, b, &bb)?.overlap;
+        let ov = overlap_in(scratch, &a[..na], &b[..nb])?;
         Some(self.pair_force(law, p, xi, xj, &ov))
     }
 
