@@ -231,9 +231,20 @@ fn check_against_reference(a: &[Vec2], b: &[Vec2]) -> Result<(), TestCaseError> 
         ro.area
     );
     let eps = f64::EPSILON;
+    // Both results are computed in a local frame and shifted back to world coordinates at the
+    // end: that last sum rounds each coordinate to half an ulp of its magnitude, in each result
+    // independently, so they may differ by ε |x| per component whatever the local accuracy
+    // (a pair placed 350 cm from the origin: 7.7e-14, more than the local terms for a 3 cm
+    // polygon).
+    let far = a
+        .iter()
+        .chain(b)
+        .map(|v| v.x.abs().max(v.y.abs()))
+        .fold(0.0, f64::max);
+    let world = 2.0 * eps * far;
     // P1 and P2 are the crossing points only in the normal case; elsewhere they come from the
     // same rare-case code in both (bitwise equal but for the area and centroid they use).
-    let tol_p = match general(a, b).1 {
+    let local = match general(a, b).1 {
         OverlapWitness::Crossings([a1, b1, a2, b2]) => {
             let k = inv_sin(a, a1 as usize, b, b1 as usize).max(inv_sin(
                 a,
@@ -249,6 +260,7 @@ fn check_against_reference(a: &[Vec2], b: &[Vec2]) -> Result<(), TestCaseError> 
             64.0 * eps * l + 1e-14 * l * l * l / ro.area
         }
     };
+    let tol_p = world + local;
     prop_assert!(
         (o.centroid - ro.centroid).norm() <= 1e-12 * l + tol_p + 1e-14 * l * l * l / ro.area,
         "centroid {:?} vs {:?}",
@@ -329,6 +341,17 @@ fn check_all_witnesses(a: &[Vec2], b: &[Vec2]) -> Result<(), TestCaseError> {
         );
     }
     Ok(())
+}
+
+/// The pair on which the comparison with the reference once failed (a fresh-clone CI run):
+/// 350 cm from the origin, where rounding the results back to world coordinates alone differs
+/// by 5.7e-14, above the local-frame tolerance of a 3 cm polygon. Kept as a fixed case: the
+/// proptest regression file is not read for integration tests.
+#[test]
+fn kernel_matches_the_reference_far_from_the_origin() {
+    let (a, b) = pair(1, 11_360_684_191_680_271_893, 16);
+    check_against_reference(a.vertices(), b.vertices()).unwrap();
+    check_against_reference(b.vertices(), a.vertices()).unwrap();
 }
 
 proptest! {
