@@ -349,9 +349,14 @@ fn check_all_witnesses(a: &[Vec2], b: &[Vec2]) -> Result<(), TestCaseError> {
 /// proptest regression file is not read for integration tests.
 #[test]
 fn kernel_matches_the_reference_far_from_the_origin() {
-    let (a, b) = pair(1, 11_360_684_191_680_271_893, 16);
-    check_against_reference(a.vertices(), b.vertices()).unwrap();
-    check_against_reference(b.vertices(), a.vertices()).unwrap();
+    reference_both_ways(1, 11_360_684_191_680_271_893).unwrap();
+}
+
+/// [`check_against_reference`] on the generated pair of `kind` and `seed`, in both orders.
+fn reference_both_ways(kind: u8, seed: u64) -> Result<(), TestCaseError> {
+    let (a, b) = pair(kind, seed, 16);
+    check_against_reference(a.vertices(), b.vertices())?;
+    check_against_reference(b.vertices(), a.vertices())
 }
 
 proptest! {
@@ -359,9 +364,7 @@ proptest! {
 
     #[test]
     fn kernel_matches_the_clipping_reference(kind in 0..KINDS, seed in any::<u64>()) {
-        let (a, b) = pair(kind, seed, 16);
-        check_against_reference(a.vertices(), b.vertices())?;
-        check_against_reference(b.vertices(), a.vertices())?;
+        reference_both_ways(kind, seed)?;
     }
 }
 

@@ -637,7 +637,9 @@ impl StaticModel {
                 continue;
             }
             let qe = gather(q, p.i, p.j);
-            let Some(c) = self.contact(&law, p, &qe, &mut scratch) else {
+            let mut witness = OverlapWitness::Unknown;
+            let wanted = with_tangent.then_some(&mut witness);
+            let Some(c) = self.contact(&law, p, &qe, &mut scratch, wanted) else {
                 continue;
             };
             // The overlap comes from vertex positions known to ε|x|: its area, hence f_n, to
@@ -655,7 +657,7 @@ impl StaticModel {
             st.contacts += 1;
             let dofs = dofs_of(p.i, p.j);
             if with_tangent {
-                let kk = self.contact_tangent(&law, p, &qe, &mut scratch);
+                let kk = self.contact_tangent(&law, p, &qe, &mut scratch, witness);
                 sink.element(ElementKind::Contact(k), &dofs, &c.r, Some(&kk));
             } else {
                 sink.element(ElementKind::Contact(k), &dofs, &c.r, None);
@@ -664,13 +666,18 @@ impl StaticModel {
         st
     }
 
-    /// Internal forces of one contact for the pair DOFs `qe`, or `None` without overlap.
+    /// Internal forces of one contact for the pair DOFs `qe`, or `None` without overlap; with
+    /// `witness`, also the overlap kernel's witness of the pair at `qe` (its topology), for
+    /// [`Self::contact_tangent`] at the same `qe`. `witness` comes in as
+    /// [`OverlapWitness::Unknown`], so the kernel takes its general path either way (bitwise
+    /// the result of [`overlap_in`], which the residual-only calls use: it is inlined).
     fn contact(
         &self,
         law: &ContactLaw,
         p: &ContactCandidate,
         qe: &[f64; 6],
         scratch: &mut OverlapScratch,
+        witness: Option<&mut OverlapWitness>,
     ) -> Option<PairForce> {
         let (ui, uj) = (Vec2::new(qe[0], qe[1]), Vec2::new(qe[3], qe[4]));
         let (xi, xj) = (self.x0[p.i] + ui, self.x0[p.j] + uj);
@@ -681,7 +688,11 @@ impl StaticModel {
         let mut b = [Vec2::zeros(); MAX_VERTICES];
         let na = self.placed_into(p.i, ui, qe[2], &mut a);
         let nb = self.placed_into(p.j, uj, qe[5], &mut b);
-        let ov = overlap_in(scratch, &a[..na], &b[..nb])?;
+        let (a, b) = (&a[..na], &b[..nb]);
+        let ov = match witness {
+            Some(w) => overlap_witnessed(scratch, a, &boxed(a), b, &boxed(b), w)?,
+            None => overlap_in(scratch, a, b)?,
+        };
         Some(self.pair_force(law, p, xi, xj, &ov))
     }
 
@@ -719,13 +730,15 @@ impl StaticModel {
     /// shoelace sum over P1, the chain of `b`, P2, the chain of `a` — with the vertices moving
     /// rigidly with their particles (∂x/∂u = I, ∂x/∂φ = e₃ × (x − x_c)). For an overlap without
     /// that topology (containment, shared edges, four crossings, a near-degenerate contact) the
-    /// tangent is the central difference of [`Self::contact_tangent_differences`].
+    /// tangent is the central difference of [`Self::contact_tangent_differences`]. `witness`
+    /// is what [`Self::contact`] left at the same `qe`.
     fn contact_tangent(
         &self,
         law: &ContactLaw,
         p: &ContactCandidate,
         qe: &[f64; 6],
         scratch: &mut OverlapScratch,
+        witness: OverlapWitness,
     ) -> Matrix6<f64> {
         let (ui, uj) = (Vec2::new(qe[0], qe[1]), Vec2::new(qe[3], qe[4]));
         let (xi, xj) = (self.x0[p.i] + ui, self.x0[p.j] + uj);
@@ -737,15 +750,12 @@ impl StaticModel {
         let mut b = [Vec2::zeros(); MAX_VERTICES];
         shifted(xi, &ra[..na], &mut a);
         shifted(xj, &rb[..nb], &mut b);
-        let (av, bv) = (&a[..na], &b[..nb]);
-        let mut witness = OverlapWitness::Unknown;
-        let hit = overlap_witnessed(scratch, av, &boxed(av), bv, &boxed(bv), &mut witness);
-        if let (Some(_), OverlapWitness::Crossings(topo)) = (hit, witness) {
+        if let OverlapWitness::Crossings(topo) = witness {
             let pair = PairGeometry {
                 xi,
                 xj,
-                a: av,
-                b: bv,
+                a: &a[..na],
+                b: &b[..nb],
                 ra: &ra[..na],
                 rb: &rb[..nb],
             };
@@ -1037,7 +1047,7 @@ mod tests {
                 0.1 * (1.1 * t).sin(),
                 -0.5 * (0.5 * t).cos(),
             ];
-            if m.contact(&law, &p, &qe, &mut scratch).is_some() {
+            if m.contact(&law, &p, &qe, &mut scratch, None).is_some() {
                 checked += 1;
                 check(&m, &law, &p, &qe, k);
             }
@@ -1061,8 +1071,11 @@ mod tests {
             let (mut qp, mut qm) = (*qe, *qe);
             qp[c] += h;
             qm[c] -= h;
-            let rp = m.contact(law, p, &qp, &mut fresh).map_or([0.0; 6], |x| x.r);
-            let rm = m.contact(law, p, &qm, &mut fresh).map_or([0.0; 6], |x| x.r);
+            let mut plain = |q: &[f64; 6]| {
+                m.contact(law, p, q, &mut fresh, None)
+                    .map_or([0.0; 6], |x| x.r)
+            };
+            let (rp, rm) = (plain(&qp), plain(&qm));
             for r in 0..6 {
                 k[(r, c)] = (rp[r] - rm[r]) / (2.0 * h);
             }
@@ -1098,7 +1111,10 @@ mod tests {
     fn exact_contact_tangent_equals_central_differences() {
         let worst = std::cell::Cell::new(0.0f64);
         sweep(|m, law, p, qe, k| {
-            let exact = m.contact_tangent(law, p, qe, &mut OverlapScratch::default());
+            let mut scratch = OverlapScratch::default();
+            let mut witness = OverlapWitness::Unknown;
+            m.contact(law, p, qe, &mut scratch, Some(&mut witness));
+            let exact = m.contact_tangent(law, p, qe, &mut scratch, witness);
             let plain = plain_differences(m, law, p, qe);
             let scale = plain.amax();
             let err = (exact - plain).amax() / scale;
