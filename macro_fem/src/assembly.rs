@@ -431,7 +431,9 @@ impl Pattern {
     /// elements that contain the DOF of column c; DOFs of one node (or one element)
     /// contained in the same elements share that row list, so it is merged and sorted once
     /// per such group (for the lower triangle a column keeps the list's tail from its own
-    /// index), and each element locates its rows once per group.
+    /// index); the scatter maps are filled one shared list at a time, its row offsets put in a
+    /// scratch array once and read there by every element that contains its columns (no
+    /// search per element).
     pub fn new(model: &Model, order: Option<&[usize]>) -> Pattern {
         let nd = model.nd();
         let nf = model.n_free;
@@ -529,45 +531,40 @@ impl Pattern {
             }
             col_ptr.push(row_idx.len());
         }
+        // The scatter maps, one shared row list at a time: the offsets of its rows are put in
+        // `loc` once, and every element that contains the list's columns reads them there.
         let mut map = vec![u32::MAX; ne * nd * nd];
-        let mut offsets = vec![0usize; nd * nd];
-        let mut seen: Vec<(usize, usize)> = Vec::with_capacity(nd);
-        for (k, e) in model.elements.iter().enumerate() {
-            seen.clear();
-            let m = &mut map[k * nd * nd..(k + 1) * nd * nd];
-            for (jl, &dj) in e.dofs.iter().enumerate() {
-                let Some(c) = mat[dj] else { continue };
-                let r = rep[c];
-                // Offsets of the element's rows in the (shared) row list of column r.
-                let slot = match seen.iter().find(|s| s.0 == r) {
-                    Some(s) => s.1,
-                    None => {
-                        let slot = seen.len();
-                        let col = &row_idx[col_ptr[r]..col_ptr[r + 1]];
-                        for (il, &di) in e.dofs.iter().enumerate() {
-                            if let Some(i) = mat[di] {
-                                offsets[slot * nd + il] = match col.binary_search(&i) {
-                                    Ok(o) => o,
-                                    Err(_) => {
-                                        debug_assert!(lower && i < r, "in pattern");
-                                        usize::MAX
-                                    }
-                                };
-                            }
-                        }
-                        seen.push((r, slot));
-                        slot
+        let mut loc = vec![usize::MAX; nf];
+        for r in 0..nf {
+            if rep[r] != r {
+                continue;
+            }
+            let list = &row_idx[col_ptr[r]..col_ptr[r + 1]];
+            for (o, &i) in list.iter().enumerate() {
+                loc[i] = o;
+            }
+            for &k in &el[ep[r]..ep[r + 1]] {
+                let e = &model.elements[k];
+                let m = &mut map[k * nd * nd..(k + 1) * nd * nd];
+                for (jl, &dj) in e.dofs.iter().enumerate() {
+                    let Some(c) = mat[dj] else { continue };
+                    if rep[c] != r {
+                        continue;
                     }
-                };
-                for (il, &di) in e.dofs.iter().enumerate() {
-                    if let Some(i) = mat[di] {
-                        m[il * nd + jl] = if lower && i < c {
-                            MIRRORED
-                        } else {
-                            (col_ptr[c] + offsets[slot * nd + il] - shift[c]) as u32
-                        };
+                    for (il, &di) in e.dofs.iter().enumerate() {
+                        if let Some(i) = mat[di] {
+                            m[il * nd + jl] = if lower && i < c {
+                                MIRRORED
+                            } else {
+                                debug_assert!(loc[i] != usize::MAX, "in pattern");
+                                (col_ptr[c] + loc[i] - shift[c]) as u32
+                            };
+                        }
                     }
                 }
+            }
+            for &i in list {
+                loc[i] = usize::MAX;
             }
         }
         Pattern {
