@@ -7,37 +7,10 @@ use coupling::calibrate::measure::{Plan, probes};
 use coupling::rve::RveSpec;
 use nalgebra::Matrix6;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
-fn fedem() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_fedem"));
-    c.env("FEDEM_PROGRESS", "0");
-    c
-}
-
-fn scene(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
-}
-
-/// A fresh output directory of this test process; unique per call (a counter), so that
-/// tests running in parallel threads never share one.
-fn tmp(name: &str) -> PathBuf {
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("fedem-cal-{}-{name}-{k}", std::process::id()));
-    std::fs::remove_dir_all(&d).ok();
-    d
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let o = fedem().args(args).output().expect("fedem runs");
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(o.status.success(), "{args:?}: {err}");
-    String::from_utf8_lossy(&o.stdout).to_string() + &err
-}
+mod cli_common;
+use cli_common::{fedem, run_ok, scene, tmp};
 
 fn json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()

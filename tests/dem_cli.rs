@@ -1,34 +1,11 @@
 //! `fedem dem` through the real binary: refusals of bad scenes (exit 2, the message names the
 //! key and the rule), the critical time step, and the outputs of a small run.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod cli_common;
 
-fn scene(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
-        .display()
-        .to_string()
-}
-
-/// A fresh output directory of this test process; unique per call (a counter), so that
-/// tests running in parallel threads never share one.
-fn tmp(name: &str) -> PathBuf {
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("fedem-dem-cli-{}-{name}-{k}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn fedem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fedem"))
-        .args(args)
-        .env("FEDEM_PROGRESS", "0")
-        .output()
-        .unwrap()
-}
+use cli_common::{output as fedem, scene_arg as scene, tmp};
+use std::path::Path;
+use std::process::Output;
 
 /// A tiny version of the dense biaxial scene: 6 × 10 particles, a few steps.
 fn tiny(extra: &[&str], out: &Path) -> Output {

@@ -1,37 +1,12 @@
 //! Porous samples by deposition (sect. 3.2, fig. 3.3, 3.10, 3.11), through `fedem dem`.
 
+mod cli_common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn run(scene: &str, tag: &str, extra: &[&str]) -> (PathBuf, serde_json::Value) {
     let out = std::env::temp_dir().join(format!("fedem-dem-dep-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(scene);
-    let mut args = vec![
-        "dem".to_string(),
-        scene.display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-    ];
-    for e in extra {
-        args.push("--set".into());
-        args.push(e.to_string());
-    }
-    let o = Command::new(env!("CARGO_BIN_EXE_fedem"))
-        .args(&args)
-        .env("FEDEM_PROGRESS", "0")
-        .output()
-        .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let s =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s = cli_common::dem_ok(&cli_common::scene(scene), &out, extra);
     (out, s)
 }
 

@@ -2,42 +2,19 @@
 //! summaries on 1 and 2 threads and in two runs. Only what measures the machine differs:
 //! wall time, throughput, stage timers, the thread count and the command line.
 
+mod cli_common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn run(scene: &str, tag: &str, threads: usize, extra: &[&str]) -> PathBuf {
     let out = std::env::temp_dir().join(format!(
         "fedem-dem-det-{}-{tag}-{threads}",
         std::process::id()
     ));
-    let _ = std::fs::remove_dir_all(&out);
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(scene);
-    let t = format!("run.threads={threads}");
-    let mut args = vec![
-        "dem".to_string(),
-        scene.display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-        "--set".into(),
-        t,
-    ];
-    for e in extra {
-        args.push("--set".into());
-        args.push(e.to_string());
-    }
-    let o = Command::new(env!("CARGO_BIN_EXE_fedem"))
-        .args(&args)
-        .env("FEDEM_PROGRESS", "0")
-        .output()
-        .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let sets: Vec<String> = std::iter::once(format!("run.threads={threads}"))
+        .chain(extra.iter().map(|e| e.to_string()))
+        .collect();
+    cli_common::dem_ok(&cli_common::scene(scene), &out, &sets);
     out
 }
 

@@ -59,8 +59,9 @@
 //!    this sample only: the 45° expectation does not hold for interlocking polygons, and two of
 //!    the four samples of the study lie outside it. The test prints both angles.
 
+mod cli_common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// Centroids, rotations and areas of the particles, in id order.
 struct State {
@@ -104,15 +105,7 @@ fn column(path: &Path, name: &str) -> Vec<f64> {
 
 /// Runs the scene (with the test's Δt and platen velocity) into `out` with extra `--set`s.
 fn run(out: &Path, sets: &[String]) -> serde_json::Value {
-    let _ = std::fs::remove_dir_all(out);
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/biaxial_dense.toml");
-    let mut args: Vec<String> = vec![
-        "dem".into(),
-        scene.display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-    ];
-    for s in [
+    let sets: Vec<String> = [
         "time.dt=2e-6",
         "biaxial.velocity=40",
         "output.vtk_every=0",
@@ -122,22 +115,8 @@ fn run(out: &Path, sets: &[String]) -> serde_json::Value {
     .iter()
     .map(|s| s.to_string())
     .chain(sets.iter().cloned())
-    {
-        args.push("--set".into());
-        args.push(s);
-    }
-    let o = Command::new(env!("CARGO_BIN_EXE_fedem"))
-        .args(&args)
-        .env("FEDEM_PROGRESS", "0")
-        .output()
-        .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    .collect();
+    cli_common::dem_ok(&cli_common::scene("biaxial_dense.toml"), out, &sets)
 }
 
 /// The strip of width `w` that holds most of the `points`, over directions θ = 0°…179° (a

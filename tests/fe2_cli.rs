@@ -3,18 +3,11 @@
 //! avalanche of bond failures inside one macro increment, Newton divergence → exit 3 with
 //! `stopped_by = "failure: …"`), and bad input → exit 2.
 
+mod cli_common;
+
+use cli_common::tmp;
 use std::path::PathBuf;
 use std::process::Command;
-
-/// A fresh output directory of this test process; unique per call (a counter), so that
-/// tests running in parallel threads never share one.
-fn tmp(name: &str) -> PathBuf {
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("fedem-fe2-{}-{name}-{k}", std::process::id()));
-    std::fs::remove_dir_all(&d).ok();
-    d
-}
 
 /// `fedem run [args] --out DIR` → (exit code, stderr, summary.json or Null, DIR).
 fn run(name: &str, args: &[&str]) -> (i32, String, serde_json::Value, PathBuf) {

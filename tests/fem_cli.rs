@@ -1,30 +1,10 @@
 //! End to end: `fedem run` on the FE scenes (summary.json contract, results against closed
 //! forms, --set of the material keys, VTK and PNG outputs) and the exit-2 refusals.
 
+mod cli_common;
+
+use cli_common::{fedem, scene, tmp};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn fedem() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_fedem"));
-    c.env("FEDEM_PROGRESS", "0");
-    c
-}
-
-fn scene(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
-}
-
-/// A fresh output directory of this test process; unique per call (a counter), so that
-/// tests running in parallel threads never share one.
-fn tmp(name: &str) -> PathBuf {
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("fedem-fem-{}-{name}-{k}", std::process::id()));
-    std::fs::remove_dir_all(&d).ok();
-    d
-}
 
 fn run(args: &[&str]) -> (i32, String, serde_json::Value, PathBuf) {
     // A short, unique folder name per argument list.

@@ -2,26 +2,11 @@
 //! (exit 2 naming the key and the rule), and the outputs of a small run (summary.json
 //! `results.homogenization`, the VTK series on the base particles, CSV and PNG files).
 
-use std::path::{Path, PathBuf};
+mod cli_common;
+
+use cli_common::{scene_arg as scene, tmp};
+use std::path::Path;
 use std::process::{Command, Output};
-
-fn scene(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
-        .display()
-        .to_string()
-}
-
-/// A fresh output directory of this test process; unique per call (a counter), so that
-/// tests running in parallel threads never share one.
-fn tmp(name: &str) -> PathBuf {
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("fedem-hz-cli-{}-{name}-{k}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 /// A 20 × 24 cm biaxial sample (480 particles), a few hundred steps.
 fn small(extra: &[&str], out: &Path) -> Output {
