@@ -386,8 +386,12 @@ impl Pattern {
     /// Value position of the diagonal entry of free DOF `j`.
     pub fn diagonal(&self, j: usize) -> Option<usize> {
         let c = self.pos[j];
-        let col = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
-        col.binary_search(&c).ok().map(|k| self.col_ptr[c] + k)
+        let (a, b) = (self.col_ptr[c], self.col_ptr[c + 1]);
+        match self.storage {
+            // The lower triangle's rows are sorted from the diagonal on.
+            Storage::Lower => (a < b && self.row_idx[a] == c).then_some(a),
+            Storage::Full => self.row_idx[a..b].binary_search(&c).ok().map(|k| a + k),
+        }
     }
 
     /// y = Kᵀ x for free-DOF vectors x, y (K symmetric if the storage is [`Storage::Lower`]).
