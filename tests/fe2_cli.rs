@@ -188,12 +188,101 @@ fn newton_divergence_exits_3_naming_the_step() {
     assert!(s["curve"]["x"].as_array().unwrap().len() >= 2);
 }
 
-/// Bad input → exit 2 naming the key: a second-gradient RVE under the micropolar macro
-/// formulation, a classical element, NaN and non-positive values, an unknown method.
+/// The second-gradient coupling through the command line: a Q9F5L1 macro mesh (2 × 4) with
+/// gradient-order RVE_7s runs past the peak; the Gauss-point output carries the double stress Q
+/// and the strain gradient G, nonzero (the RVE is not centrally symmetric, so even the uniform
+/// compression of the elastic steps gives Q ≠ 0).
+#[test]
+fn second_gradient_fe2_runs_and_writes_q() {
+    let (code, err, s, out) = run(
+        "gradient",
+        &[
+            "--set",
+            "mesh.element=\"Q9F5L1\"",
+            "--set",
+            "rve.order=\"gradient\"",
+            "--set",
+            "mesh.nx=2",
+            "--set",
+            "mesh.ny=4",
+            "--set",
+            "run.max_steps=60",
+            "--set",
+            "output.vtk_every=1000",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(s["element"], "Q9F5L1");
+    let (peak, last) = (f(&s, "peak_force"), f(&s, "final_force"));
+    eprintln!(
+        "gradient FE²: peak {peak:.4} kN, final {last:.4} kN, {} bonds",
+        f(&s, "broken_bonds")
+    );
+    assert!(
+        peak > 0.0 && last < peak,
+        "no softening: peak {peak}, final {last}"
+    );
+    assert!(f(&s, "broken_bonds") > 0.0);
+    let vtu: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("gauss_")
+        })
+        .collect();
+    assert!(
+        !vtu.is_empty(),
+        "no Gauss-point frames in {}",
+        out.display()
+    );
+    let text = std::fs::read_to_string(&vtu[0]).unwrap();
+    for name in ["Name=\"Q\"", "Name=\"G\"", "Name=\"T\""] {
+        assert!(text.contains(name), "{} lacks {name}", vtu[0].display());
+    }
+    // Bitwise the same curve on 1 and 2 threads.
+    let curve = |threads: &str| {
+        let (code, err, s, _) = run(
+            "gradient_threads",
+            &[
+                "--set",
+                "mesh.element=\"Q9F5L1\"",
+                "--set",
+                "rve.order=\"gradient\"",
+                "--set",
+                "mesh.nx=2",
+                "--set",
+                "mesh.ny=4",
+                "--set",
+                "run.max_steps=60",
+                "--set",
+                "output.vtk=false",
+                "--set",
+                threads,
+            ],
+        );
+        assert_eq!(code, 0, "{err}");
+        s["curve"].clone()
+    };
+    assert_eq!(curve("run.threads=1"), curve("run.threads=2"));
+}
+
+/// Bad input → exit 2 naming the key: a macro formulation that does not match the RVEs (a
+/// second-gradient RVE on a micropolar element, micropolar RVEs on a second-gradient element),
+/// a classical element, NaN and non-positive values, an unknown method.
 #[test]
 fn bad_input_exits_2_naming_the_key() {
     for (set, key) in [
-        ("rve.order=\"gradient\"", "rve.order"),
+        (
+            "rve.order=\"gradient\"",
+            "key `mesh.element`: \"Q4/Q4\" is not a second-gradient element, but rve.order = \"gradient\"",
+        ),
+        (
+            "mesh.element=\"Q9F5L1\"",
+            "key `mesh.element`: \"Q9F5L1\" is not a micropolar element",
+        ),
         ("mesh.element=\"Q4\"", "mesh.element"),
         ("loading.top_displacement=nan", "loading.top_displacement"),
         ("geometry.width=-1.0", "geometry.width"),

@@ -26,15 +26,17 @@ fn setup(threads: usize, sets: &[&str]) -> Setup {
 /// A small specimen: 4 × 8 elements (128 Gauss points), the default RVE.
 const SMALL: &[&str] = &["mesh.nx=4", "mesh.ny=8", "output.vtk=false"];
 
-/// A general (anisotropic) linear micropolar law stress = C · (ε̄, κ) with a 6×6 C.
+/// A general (anisotropic) linear law stress = C · e with an n × n C (row-major): micropolar
+/// (n = 6, e = (ε̄, κ)) or second gradient (n = 10, e = (H, G) in macro_fem's stored order).
 struct Anisotropic {
-    c: [f64; 36],
+    formulation: Formulation,
+    c: Vec<f64>,
 }
 
 impl Material for Anisotropic {
     type State = ();
     fn formulation(&self) -> Formulation {
-        Formulation::Micropolar
+        self.formulation
     }
     fn initial_state(&self, _gp: &GaussPointId) {}
     fn evaluate(
@@ -45,11 +47,12 @@ impl Material for Anisotropic {
         _t: &mut (),
     ) -> Result<Response, MaterialError> {
         let mut e = [0.0; MAX_STRAIN];
-        kin.strain(&mut e);
-        let mut r = Response::zero(6);
-        r.tangent[..36].copy_from_slice(&self.c);
-        for i in 0..6 {
-            r.stress[i] = (0..6).map(|j| self.c[6 * i + j] * e[j]).sum();
+        let n = kin.strain(&mut e);
+        assert_eq!(n * n, self.c.len(), "kinematics of the law's formulation");
+        let mut r = Response::zero(n);
+        r.tangent[..n * n].copy_from_slice(&self.c);
+        for i in 0..n {
+            r.stress[i] = (0..n).map(|j| self.c[n * i + j] * e[j]).sum();
         }
         Ok(r)
     }
@@ -61,8 +64,9 @@ impl Material for Anisotropic {
     }
 }
 
-/// The condensed 6×6 moduli of the intact RVE, from the material itself at zero kinematics.
-fn condensed_moduli(m: &RveMaterial) -> [f64; 36] {
+/// The condensed moduli of the intact RVE (6×6 micropolar, 10×10 second gradient), from the
+/// material itself at zero kinematics.
+fn condensed_moduli(m: &RveMaterial) -> Anisotropic {
     let gp = GaussPointId {
         element: 0,
         element_id: 0,
@@ -72,15 +76,23 @@ fn condensed_moduli(m: &RveMaterial) -> [f64; 36] {
     };
     let st = m.initial_state(&gp);
     let mut tr = st.clone();
-    let kin = Kinematics::Micropolar {
-        h: [[0.0; 2]; 2],
-        phi: 0.0,
-        kappa: [0.0; 2],
+    let formulation = m.formulation();
+    let kin = match formulation {
+        Formulation::Gradient => Kinematics::Gradient {
+            h: [[0.0; 2]; 2],
+            g: [[[0.0; 2]; 2]; 2],
+        },
+        _ => Kinematics::Micropolar {
+            h: [[0.0; 2]; 2],
+            phi: 0.0,
+            kappa: [0.0; 2],
+        },
     };
     let r = m.evaluate(&gp, &kin, &st, &mut tr).unwrap();
-    let mut c = [0.0; 36];
-    c.copy_from_slice(&r.tangent[..36]);
-    c
+    Anisotropic {
+        formulation,
+        c: r.tangent[..r.n * r.n].to_vec(),
+    }
 }
 
 fn max_abs(v: &[f64]) -> f64 {
@@ -96,7 +108,8 @@ fn max_abs(v: &[f64]) -> f64 {
 fn elastic_fe2_equals_the_condensed_linear_law() {
     let su = setup(2, SMALL);
     let lam = 0.03;
-    let c = condensed_moduli(&su.material);
+    let lin = condensed_moduli(&su.material);
+    let c = &lin.c;
     // The moduli are anisotropic in general: report the deviation from the isotropic pattern.
     eprintln!(
         "condensed C: C11 {:.4e} C22 {:.4e} C12 {:.4e} C33 {:.4e} C34 {:.4e} C55 {:.4e} C66 {:.4e}",
@@ -113,7 +126,6 @@ fn elastic_fe2_equals_the_condensed_linear_law() {
         assert_eq!(fe2::broken_bonds(&s.committed), 0);
         (s.u.clone(), su.problem.force(&s))
     });
-    let lin = Anisotropic { c };
     let mut s = Solver::new(&su.model, &lin, su.options).unwrap();
     s.solve_to(lam, 2, |_, _| {}).unwrap();
     let du: Vec<f64> = u_fe2.iter().zip(&s.u).map(|(a, b)| a - b).collect();
@@ -124,6 +136,60 @@ fn elastic_fe2_equals_the_condensed_linear_law() {
     assert!(err <= 1e-8, "displacements differ by {err:.3e}");
     assert!(err_r <= 1e-8, "reactions differ by {err_r:.3e}");
     // And the law is not trivially isotropic-diagonal: the check compares a full 6×6.
+    assert!(r_lin > 0.0);
+}
+
+/// The same for the second-gradient coupling: a mixed gradient macro mesh (Q9F5L1: u, the
+/// relaxed gradient ψ and the multiplier ρ) with gradient-order RVEs (boundary particles at
+/// u = H·X + ½ G:(X ⊗ X)) equals the macro solution with the RVE's condensed 10×10 moduli as a
+/// closed-form law, to 1e-8 relative. The law couples T and Q (the RVE is not centrally
+/// symmetric), which the comparison includes.
+#[test]
+fn elastic_gradient_fe2_equals_the_condensed_linear_law() {
+    let sets = [
+        "mesh.element=Q9F5L1",
+        "rve.order=gradient",
+        "mesh.nx=2",
+        "mesh.ny=4",
+        "output.vtk=false",
+    ];
+    let su = setup(2, &sets);
+    assert_eq!(su.model.formulation, Formulation::Gradient);
+    let lam = 0.03;
+    let lin = condensed_moduli(&su.material);
+    assert_eq!(lin.c.len(), 100);
+    let c = &lin.c;
+    let (tq, tt) = (
+        (0..4)
+            .flat_map(|i| (4..10).map(move |j| (i, j)))
+            .fold(0.0f64, |a, (i, j)| a.max(c[10 * i + j].abs())),
+        (0..4)
+            .flat_map(|i| (0..4).map(move |j| (i, j)))
+            .fold(0.0f64, |a, (i, j)| a.max(c[10 * i + j].abs())),
+    );
+    eprintln!("condensed 10×10: max |∂T/∂H| {tt:.4e}, max |∂T/∂G| {tq:.4e}");
+    let (u_fe2, r_fe2) = with_threads(2, || {
+        let mut s = Solver::new(&su.model, &su.material, su.options).unwrap();
+        s.solve_to(lam, 2, |_, _| {}).unwrap();
+        let scale = fe2::critical_scale(&su.material, &s.committed);
+        assert!(
+            scale > 1.0,
+            "a bond is critical at λ = {lam}: scale {scale}"
+        );
+        assert_eq!(fe2::broken_bonds(&s.committed), 0);
+        (s.u.clone(), su.problem.force(&s))
+    });
+    let mut s = Solver::new(&su.model, &lin, su.options).unwrap();
+    s.solve_to(lam, 2, |_, _| {}).unwrap();
+    let du: Vec<f64> = u_fe2.iter().zip(&s.u).map(|(a, b)| a - b).collect();
+    let err = max_abs(&du) / max_abs(&s.u);
+    let r_lin = su.problem.force(&s);
+    let err_r = (r_fe2 - r_lin).abs() / r_lin.abs();
+    eprintln!(
+        "elastic gradient FE² vs condensed law: max |Δu|/max |u| = {err:.3e}, reaction {err_r:.3e}"
+    );
+    assert!(err <= 1e-8, "displacements differ by {err:.3e}");
+    assert!(err_r <= 1e-8, "reactions differ by {err_r:.3e}");
     assert!(r_lin > 0.0);
 }
 

@@ -80,7 +80,13 @@ impl Biaxial {
             [1.0, 1.0],
         )
         .map_err(|e| FemError::Input(e.0))?;
-        Model::new(mesh, self.element, Formulation::Micropolar, &self.bc())
+        // A mixed second-gradient element (relaxed gradient ψ) takes gradient RVEs.
+        let formulation = if self.element.psi.is_some() {
+            Formulation::Gradient
+        } else {
+            Formulation::Micropolar
+        };
+        Model::new(mesh, self.element, formulation, &self.bc())
     }
 
     /// The axial force −R_y on "top" (compression positive).
@@ -377,6 +383,12 @@ pub fn gauss_grid(model: &Model, states: &[RveState]) -> Grid {
     };
     add_pair("T", "M", &|s| s.out.stress);
     add_pair("eps", "kappa", &|s| s.out.strain);
+    if model.formulation == Formulation::Gradient {
+        // (111, 112, 122, 211, 212, 222) per point.
+        let six = |f: &dyn Fn(&RveState) -> [f64; 6]| states.iter().flat_map(f).collect();
+        g.add_point_field(Field::tensor("Q", 6, six(&|s| s.out.double_stress)));
+        g.add_point_field(Field::tensor("G", 6, six(&|s| s.out.strain_gradient)));
+    }
     g.add_point_field(Field::scalar("damage", o(&|s| s.out.damage)));
     g.add_point_field(Field::scalar("broken_bonds", o(&|s| s.out.broken as f64)));
     g.add_point_field(Field::scalar(

@@ -1,4 +1,9 @@
-//! The RVE as a `macro_fem::Material` of the micropolar continuum.
+//! The RVE as a `macro_fem::Material` of the micropolar or the second-gradient continuum, by
+//! the RVE's order: micropolar RVEs take (H, φ̄, κ) and return (T, M) and the 6 × 6 tangent in
+//! (ε̄, κ) (`tangent::reduce_micropolar`); gradient RVEs take (H, G) from a mixed gradient
+//! element (G = sym ∇ψ) and return (T, Q) and the 10 × 10 tangent in macro_fem's stored
+//! components, Q_ijk = ∂W/∂G_ijk (`tangent::reduce_gradient`). A mismatch of kinematics and
+//! order is a material error.
 //!
 //! Each Gauss point owns one [`RveState`]: the DOFs of its RVE's particles, the broken bonds
 //! and the kinematics it was last solved for (plus the output scalars of that solve). It is a
@@ -17,10 +22,10 @@
 //! the stages of an FE² step) are statistics for the run's report and the benchmarks only;
 //! they are atomics and never feed back into a result.
 
-use super::tangent::{micropolar_g, reduce_micropolar};
+use super::tangent::{gradient_g, micropolar_g, reduce_gradient, reduce_micropolar};
 use super::{Configuration, Order, Realization, RveResponse, RveSpec, SpecError, evaluate};
 use macro_fem::material::{
-    Formulation, GaussPointId, Kinematics, Material, MaterialError, Response,
+    Formulation, GaussPointId, Kinematics, MAX_STRAIN, Material, MaterialError, Response,
 };
 use micro_dem::statics::Breaking;
 use rayon::prelude::*;
@@ -60,8 +65,13 @@ impl Weakening {
 pub struct PointOutput {
     /// (T11, T22, T12, T21, M1, M2).
     pub stress: [f64; 6],
-    /// (ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2).
+    /// (ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2); for the gradient order (H11, H22, H12, H21, 0, 0).
     pub strain: [f64; 6],
+    /// Gradient order: the double stress (Q111, Q112, Q122, Q211, Q212, Q222) in the macro
+    /// convention (`tangent::reduce_gradient`) and the strain gradient (G111, G112, G122, G211,
+    /// G212, G222); zero for the micropolar order.
+    pub double_stress: [f64; 6],
+    pub strain_gradient: [f64; 6],
     pub energy_density: f64,
     pub fluctuation_norm: f64,
     pub broken: usize,
@@ -94,8 +104,11 @@ pub struct RveState {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CachedResponse {
     pub g: [f64; 10],
-    pub stress: [f64; 6],
-    pub tangent: [f64; 36],
+    /// The macro stress vector and tangent (row-major `n × n`), `n` = 6 (micropolar) or 10
+    /// (second gradient).
+    pub n: usize,
+    pub stress: [f64; MAX_STRAIN],
+    pub tangent: [f64; MAX_STRAIN * MAX_STRAIN],
     pub energy_density: f64,
 }
 
@@ -225,15 +238,6 @@ impl RveMaterial {
         how: Realizations,
         weakening: Option<Weakening>,
     ) -> Result<Self, SpecError> {
-        if spec.order != Order::Micropolar {
-            return Err(SpecError {
-                key: "order",
-                rule: format!(
-                    "a micropolar macro formulation needs order = \"micropolar\" RVEs (got \"{}\"); the second-gradient macro formulation is not available in this build",
-                    spec.order.name()
-                ),
-            });
-        }
         let realizations = match how {
             Realizations::Shared => vec![Arc::new(Realization::build(&spec, seed)?)],
             Realizations::PerPoint(n) => (0..n)
@@ -325,8 +329,22 @@ impl RveMaterial {
         self.counters
             .bond_failures
             .fetch_add(resp.events.len() as u64, Ordering::Relaxed);
-        let (stress, _) = reduce_micropolar(&resp.sigma, &resp.tangent);
         let nb = real.model.bonds().len().max(1);
+        let (strain, double_stress, strain_gradient) = match real.order {
+            Order::Micropolar => (
+                [g[0], g[3], g[1] + g[4], g[2] - g[4], g[5], g[6]],
+                [0.0; 6],
+                [0.0; 6],
+            ),
+            Order::Gradient => {
+                let (s, _) = reduce_gradient(&resp.sigma, &resp.tangent);
+                let mut q = [0.0; 6];
+                q.copy_from_slice(&s[4..]);
+                let mut gv = [0.0; 6];
+                gv.copy_from_slice(&g[4..]);
+                ([g[0], g[3], g[1], g[2], 0.0, 0.0], q, gv)
+            }
+        };
         trial.out = PointOutput {
             stress: [
                 resp.t[0][0],
@@ -336,7 +354,9 @@ impl RveMaterial {
                 resp.m[0],
                 resp.m[1],
             ],
-            strain: [g[0], g[3], g[1] + g[4], g[2] - g[4], g[5], g[6]],
+            strain,
+            double_stress,
+            strain_gradient,
             energy_density: resp.energy_density,
             fluctuation_norm: resp.fluctuation_norm,
             broken: resp.broken_total,
@@ -345,7 +365,7 @@ impl RveMaterial {
             fallback: resp.fallback,
             x: gp.x,
         };
-        debug_assert!(stress.iter().all(|s| s.is_finite()));
+        debug_assert!(resp.sigma.iter().all(|s| s.is_finite()));
         Ok(resp)
     }
 }
@@ -430,7 +450,10 @@ impl Material for RveMaterial {
     type State = RveState;
 
     fn formulation(&self) -> Formulation {
-        Formulation::Micropolar
+        match self.spec.order {
+            Order::Micropolar => Formulation::Micropolar,
+            Order::Gradient => Formulation::Gradient,
+        }
     }
 
     fn initial_state(&self, gp: &GaussPointId) -> RveState {
@@ -448,13 +471,25 @@ impl Material for RveMaterial {
         committed: &RveState,
         trial: &mut RveState,
     ) -> Result<Response, MaterialError> {
-        let Kinematics::Micropolar { h, phi, kappa } = *kin else {
-            return Err(MaterialError(
-                "the RVE material needs micropolar kinematics (u, φ)".into(),
-            ));
+        let (g, n) = match (*kin, self.spec.order) {
+            (Kinematics::Micropolar { h, phi, kappa }, Order::Micropolar) => {
+                (micropolar_g(h, phi, kappa), 6)
+            }
+            (Kinematics::Gradient { h, g }, Order::Gradient) => {
+                (gradient_g(h, &Kinematics::g_vector(&g)), 10)
+            }
+            _ => {
+                return Err(MaterialError(format!(
+                    "the RVEs are of {} order and need {} kinematics",
+                    self.spec.order.name(),
+                    match self.spec.order {
+                        Order::Micropolar => "micropolar (u, φ)",
+                        Order::Gradient => "second-gradient (u, ∇∇u)",
+                    }
+                )));
+            }
         };
-        let g = micropolar_g(h, phi, kappa);
-        let mut r = Response::zero(6);
+        let mut r = Response::zero(n);
         if let Some(c) = &committed.cached
             && c.g == g
         {
@@ -464,26 +499,33 @@ impl Material for RveMaterial {
             trial.config.g = committed.config.g;
             trial.out = committed.out;
             trial.cached = committed.cached;
-            r.stress[..6].copy_from_slice(&c.stress);
-            r.tangent[..36].copy_from_slice(&c.tangent);
+            r.stress[..n].copy_from_slice(&c.stress[..n]);
+            r.tangent[..n * n].copy_from_slice(&c.tangent[..n * n]);
             r.energy_density = c.energy_density;
             return Ok(r);
         }
         let resp = self.respond(gp, &g, committed, trial)?;
-        let (s, c) = reduce_micropolar(&resp.sigma, &resp.tangent);
-        r.stress[..6].copy_from_slice(&s);
-        r.tangent[..36].copy_from_slice(&c);
+        if n == 6 {
+            let (s, c) = reduce_micropolar(&resp.sigma, &resp.tangent);
+            r.stress[..6].copy_from_slice(&s);
+            r.tangent[..36].copy_from_slice(&c);
+        } else {
+            let (s, c) = reduce_gradient(&resp.sigma, &resp.tangent);
+            r.stress[..10].copy_from_slice(&s);
+            r.tangent[..100].copy_from_slice(&c);
+        }
         r.energy_density = resp.energy_density;
         // Only a Newton (or linear) equilibrium reproduces itself (a relaxed one is looser).
         trial.cached = (!resp.fallback && resp.events.is_empty()).then_some(CachedResponse {
             g,
-            stress: s,
-            tangent: c,
+            n,
+            stress: r.stress,
+            tangent: r.tangent,
             energy_density: resp.energy_density,
         });
-        if r.stress[..6]
+        if r.stress[..n]
             .iter()
-            .chain(&r.tangent[..36])
+            .chain(&r.tangent[..n * n])
             .any(|x| !x.is_finite())
         {
             return Err(MaterialError(format!(

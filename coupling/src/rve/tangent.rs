@@ -54,6 +54,41 @@ pub fn reduce_micropolar(sigma: &[f64], c7: &[f64]) -> ([f64; 6], [f64; 36]) {
     (s, c)
 }
 
+/// Positions in `g` of the macro second-gradient strain components (H11, H22, H12, H21,
+/// G111, G112, G122, G211, G212, G222) (macro_fem's `Formulation::Gradient`).
+pub const GRADIENT_INDEX: [usize; 10] = [0, 3, 1, 2, 4, 5, 6, 7, 8, 9];
+
+/// The generalized coordinates of second-gradient kinematics (h[i][j] = H_ij; `gv` the
+/// stored components (G111, G112, G122, G211, G212, G222), G symmetric in its last two
+/// indices).
+pub fn gradient_g(h: [[f64; 2]; 2], gv: &[f64; 6]) -> [f64; 10] {
+    let mut g = [0.0; 10];
+    g[..4].copy_from_slice(&[h[0][0], h[0][1], h[1][0], h[1][1]]);
+    g[4..].copy_from_slice(gv);
+    g
+}
+
+/// The macro stress vector (T11, T22, T12, T21, Q111, Q112, Q122, Q211, Q212, Q222) and the
+/// 10 × 10 tangent ∂s_k/∂e_l (row-major, the stored components as variables) of a
+/// second-gradient response. Σ is work-conjugate to `g`, in which `G_i12` stands for both
+/// `G_i12` and `G_i21`; the macro work density counts the stored `Q_i12 δG_i12` twice
+/// (macro_fem's work weights), so `Q_i12 = Σ_{G_i12} / 2` and every other component is the
+/// entry of Σ itself: `Q_ijk = ∂W/∂G_ijk` (half the ⟨Q⟩ of (9.26), material module docs).
+/// The rows of the tangent scale alike; weighted by the work weights it is `∂Σ/∂g` reordered,
+/// symmetric for a hyperelastic RVE.
+pub fn reduce_gradient(sigma: &[f64], c10: &[f64]) -> ([f64; 10], [f64; 100]) {
+    let mut s = [0.0; 10];
+    let mut c = [0.0; 100];
+    for (a, &ia) in GRADIENT_INDEX.iter().enumerate() {
+        let w = if a == 5 || a == 8 { 0.5 } else { 1.0 };
+        s[a] = w * sigma[ia];
+        for (b, &ib) in GRADIENT_INDEX.iter().enumerate() {
+            c[a * 10 + b] = w * c10[ia * 10 + ib];
+        }
+    }
+    (s, c)
+}
+
 /// Row scaling of the contact part: the T rows (0..4) by the volume-adjustment factor.
 fn contact_row_scale(real: &Realization, row: usize) -> f64 {
     if real.order == Order::Micropolar && row < 4 {

@@ -1,5 +1,8 @@
-//! The schema of `kind = "fe2"` scenes: a micropolar macro specimen whose Gauss points are DEM
-//! RVEs (FE²).
+//! The schema of `kind = "fe2"` scenes: a micropolar (or second-gradient) macro specimen whose
+//! Gauss points are DEM RVEs (FE²). The element and `rve.order` must match: a micropolar
+//! element (u/φ) with `order = "micropolar"` RVEs, a mixed second-gradient element (Q9F5L1,
+//! Q8F5L1, …: u, ψ ≈ ∇u, ρ) with `order = "gradient"` RVEs (boundary particles at
+//! u = H·X + ½ G:(X ⊗ X)); anything else is refused naming `mesh.element`.
 //!
 //! ```toml
 //! kind = "fe2"
@@ -12,7 +15,8 @@
 //! width = 4.0                      # cm
 //! height = 8.0
 //! [mesh]
-//! element = "Q4/Q4"                # a micropolar element (u/φ), see macro_fem::element
+//! element = "Q4/Q4"                # a micropolar element (u/φ), or with rve.order =
+//!                                  #   "gradient" a second-gradient one (Q9F5L1)
 //! nx = 6
 //! ny = 12
 //! [loading]
@@ -238,11 +242,20 @@ impl Validate for Fe2Scene {
         );
         v.positive("geometry.width", self.geometry.width);
         v.positive("geometry.height", self.geometry.height);
+        let gradient = self.rve.order == "gradient";
         match macro_fem::element::ElementType::parse(&self.mesh.element) {
             None => v.fail(
                 "mesh.element",
                 format!(
-                    "unknown element \"{}\": use a micropolar element such as Q4/Q4, Q9/Q4, T6/T3",
+                    "unknown element \"{}\": use a micropolar element such as Q4/Q4, Q9/Q4, T6/T3 (or, with rve.order = \"gradient\", a second-gradient element such as Q9F5L1)",
+                    self.mesh.element
+                ),
+            ),
+            Some(et) if gradient => v.check(
+                et.psi.is_some(),
+                "mesh.element",
+                format!(
+                    "\"{}\" is not a second-gradient element, but rve.order = \"gradient\" (the RVEs return T and Q and need u and ∇∇u): use a mixed gradient element such as Q9F5L1 or Q8F5L1, or micropolar RVEs",
                     self.mesh.element
                 ),
             ),
@@ -250,7 +263,7 @@ impl Validate for Fe2Scene {
                 et.phi.is_some(),
                 "mesh.element",
                 format!(
-                    "\"{}\" is a classical element, but the RVEs are micropolar (they return T, M and need u and φ): use a micropolar element such as Q4/Q4 or Q9/Q4",
+                    "\"{}\" is not a micropolar element, but the RVEs are micropolar (they return T, M and need u and φ): use a micropolar element such as Q4/Q4 or Q9/Q4, or rve.order = \"gradient\" with a second-gradient element",
                     self.mesh.element
                 ),
             ),
@@ -282,14 +295,6 @@ impl Validate for Fe2Scene {
             );
         }
         self.rve.validate(v);
-        v.check(
-            self.rve.order == "micropolar",
-            "rve.order",
-            format!(
-                "the macro formulation is micropolar, so the RVEs must be too (got \"{}\"); the second-gradient macro formulation is not available in this build",
-                self.rve.order
-            ),
-        );
         let s = &self.solver;
         v.check(
             ["arclength", "newton", "events"].contains(&s.method.as_str()),
