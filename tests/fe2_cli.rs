@@ -269,6 +269,29 @@ fn second_gradient_fe2_runs_and_writes_q() {
     assert_eq!(curve("run.threads=1"), curve("run.threads=2"));
 }
 
+/// The shipped second-gradient scene (`scenes/fe2_gradient.toml`, 4 × 8 Q9F5L1, 288 Gauss
+/// points with gradient RVE_7s) runs to completion past the peak and localizes its damage in a
+/// band narrower than a quarter of the specimen (about 3 s).
+#[test]
+fn shipped_gradient_scene_peaks_and_localizes() {
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fe2_gradient.toml");
+    let (code, err, s, _) = run(
+        "gradient_scene",
+        &[scene.to_str().unwrap(), "--set", "output.vtk=false"],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(s["stopped_by"], "completed");
+    assert_eq!(s["element"], "Q9F5L1");
+    let (width, final_over_peak) = (f(&s, "band_width"), f(&s, "final_over_peak"));
+    eprintln!(
+        "fe2_gradient: peak {:.4} kN, final/peak {final_over_peak:.3}, band width {width:.3} cm, {} damaged points",
+        f(&s, "peak_force"),
+        f(&s, "damaged_gauss_points")
+    );
+    assert!(final_over_peak < 0.6, "no softening: {final_over_peak}");
+    assert!(width < 1.0, "band {width} cm wide across a 4 cm specimen");
+}
+
 /// Bad input → exit 2 naming the key: a macro formulation that does not match the RVEs (a
 /// second-gradient RVE on a micropolar element, micropolar RVEs on a second-gradient element),
 /// a classical element, NaN and non-positive values, an unknown method.
