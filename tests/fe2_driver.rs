@@ -358,6 +358,42 @@ fn newton_rate_elastic_and_first_damaged_step() {
     }
 }
 
+/// The same for the second-gradient coupling: gradient RVEs on a Q9F5L1 mesh, no contacts,
+/// the first damaged step (a 60 % increment from the damaged state). The damaged RVEs are
+/// linear again, but in two of them (Gauss points 24 and 36) broken bonds leave a particle free
+/// to rotate — the gradient order prescribes no boundary rotations — and the RVE solver
+/// regularizes that mechanism, so the condensed tangent is exact only to that regularization:
+/// the tangent predictor leaves 2.3e-9 (asserted ≤ 1e-7) and one Newton iteration reaches
+/// round-off (2.4e-15, asserted ≤ 1e-12). A wrong Q scaling or a tangent in the wrong
+/// variables would leave a residual of the order of its error times the increment (≈ 1e-3).
+#[test]
+fn gradient_damaged_step_is_solved_by_the_predictor_without_contacts() {
+    let sets = [
+        "mesh.element=Q9F5L1",
+        "rve.order=gradient",
+        "mesh.nx=2",
+        "mesh.ny=4",
+        "output.vtk=false",
+        "rve.newton.tol=1e-14",
+        "rve.contact.E_p=0.0",
+    ];
+    let su = setup(2, &sets);
+    with_threads(2, || {
+        let mut s = to_damaged(&su, 10);
+        let target = s.lambda * 1.6;
+        s.options.tol_residual = 1e-13;
+        let mut res = Vec::new();
+        s.solve_to(target, 1, |_, r| res = r.residuals.clone())
+            .unwrap();
+        eprintln!(
+            "gradient, no contacts: {} bonds broken, damaged step residuals {res:?}",
+            fe2::broken_bonds(&s.committed)
+        );
+        assert!(res[0] <= 1e-7, "{res:?}");
+        assert!(res.len() <= 2 && res[res.len() - 1] <= 1e-12, "{res:?}");
+    });
+}
+
 /// A macro increment too large for the RVE: with the RVE Newton capped at 2 iterations and no
 /// dynamic-relaxation fallback, the RVEs whose freed particles come into contact cannot follow
 /// a 200 % increment from the damaged state in one go; the step is cut back (reported) and
