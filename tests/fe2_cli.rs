@@ -194,24 +194,26 @@ fn newton_divergence_exits_3_naming_the_step() {
 /// compression of the elastic steps gives Q ≠ 0).
 #[test]
 fn second_gradient_fe2_runs_and_writes_q() {
-    let (code, err, s, out) = run(
-        "gradient",
-        &[
-            "--set",
+    // A 2 × 4 Q9F5L1 mesh with gradient RVEs, 60 steps, and `extra` settings.
+    let gradient_run = |name: &str, extra: &[&str]| {
+        let mut args = Vec::new();
+        for set in [
             "mesh.element=\"Q9F5L1\"",
-            "--set",
             "rve.order=\"gradient\"",
-            "--set",
             "mesh.nx=2",
-            "--set",
             "mesh.ny=4",
-            "--set",
             "run.max_steps=60",
-            "--set",
-            "output.vtk_every=1000",
-        ],
-    );
-    assert_eq!(code, 0, "{err}");
+        ]
+        .iter()
+        .chain(extra)
+        {
+            args.extend(["--set", set]);
+        }
+        let (code, err, s, out) = run(name, &args);
+        assert_eq!(code, 0, "{err}");
+        (s, out)
+    };
+    let (s, out) = gradient_run("gradient", &["output.vtk_every=1000"]);
     assert_eq!(s["element"], "Q9F5L1");
     let (peak, last) = (f(&s, "peak_force"), f(&s, "final_force"));
     eprintln!(
@@ -244,27 +246,7 @@ fn second_gradient_fe2_runs_and_writes_q() {
     }
     // Bitwise the same curve on 1 and 2 threads.
     let curve = |threads: &str| {
-        let (code, err, s, _) = run(
-            "gradient_threads",
-            &[
-                "--set",
-                "mesh.element=\"Q9F5L1\"",
-                "--set",
-                "rve.order=\"gradient\"",
-                "--set",
-                "mesh.nx=2",
-                "--set",
-                "mesh.ny=4",
-                "--set",
-                "run.max_steps=60",
-                "--set",
-                "output.vtk=false",
-                "--set",
-                threads,
-            ],
-        );
-        assert_eq!(code, 0, "{err}");
-        s["curve"].clone()
+        gradient_run("gradient_threads", &["output.vtk=false", threads]).0["curve"].clone()
     };
     assert_eq!(curve("run.threads=1"), curve("run.threads=2"));
 }

@@ -26,6 +26,15 @@ fn setup(threads: usize, sets: &[&str]) -> Setup {
 /// A small specimen: 4 × 8 elements (128 Gauss points), the default RVE.
 const SMALL: &[&str] = &["mesh.nx=4", "mesh.ny=8", "output.vtk=false"];
 
+/// A small second-gradient specimen: 2 × 4 Q9F5L1 elements (72 Gauss points), gradient RVEs.
+const GRADIENT_SMALL: &[&str] = &[
+    "mesh.element=Q9F5L1",
+    "rve.order=gradient",
+    "mesh.nx=2",
+    "mesh.ny=4",
+    "output.vtk=false",
+];
+
 /// A general (anisotropic) linear law stress = C · e with an n × n C (row-major): micropolar
 /// (n = 6, e = (ε̄, κ)) or second gradient (n = 10, e = (H, G) in macro_fem's stored order).
 struct Anisotropic {
@@ -99,6 +108,32 @@ fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |a, x| a.max(x.abs()))
 }
 
+/// FE² with the set-up's RVEs against the macro solution with the linear law `lin`, both to
+/// λ = `lam` in 2 steps below the first bond failure (asserted through the critical scale):
+/// (max |Δu| / max |u|, relative reaction difference, the law's reaction).
+fn fe2_against_law(su: &Setup, lin: &Anisotropic, lam: f64) -> (f64, f64, f64) {
+    let (u_fe2, r_fe2) = with_threads(2, || {
+        let mut s = Solver::new(&su.model, &su.material, su.options).unwrap();
+        s.solve_to(lam, 2, |_, _| {}).unwrap();
+        let scale = fe2::critical_scale(&su.material, &s.committed);
+        assert!(
+            scale > 1.0,
+            "a bond is critical at λ = {lam}: scale {scale}"
+        );
+        assert_eq!(fe2::broken_bonds(&s.committed), 0);
+        (s.u.clone(), su.problem.force(&s))
+    });
+    let mut s = Solver::new(&su.model, lin, su.options).unwrap();
+    s.solve_to(lam, 2, |_, _| {}).unwrap();
+    let du: Vec<f64> = u_fe2.iter().zip(&s.u).map(|(a, b)| a - b).collect();
+    let r_lin = su.problem.force(&s);
+    (
+        max_abs(&du) / max_abs(&s.u),
+        (r_fe2 - r_lin).abs() / r_lin.abs(),
+        r_lin,
+    )
+}
+
 /// Elastic regime (issue 7): the FE² solution with bonded RVEs at every Gauss point equals the
 /// macro solution with the RVE's condensed linear moduli as a closed-form law, to 1e-8 relative
 /// (both are exact linear solves of the same discrete problem; the bound leaves room for the
@@ -115,23 +150,7 @@ fn elastic_fe2_equals_the_condensed_linear_law() {
         "condensed C: C11 {:.4e} C22 {:.4e} C12 {:.4e} C33 {:.4e} C34 {:.4e} C55 {:.4e} C66 {:.4e}",
         c[0], c[7], c[1], c[14], c[15], c[28], c[35]
     );
-    let (u_fe2, r_fe2) = with_threads(2, || {
-        let mut s = Solver::new(&su.model, &su.material, su.options).unwrap();
-        s.solve_to(lam, 2, |_, _| {}).unwrap();
-        let scale = fe2::critical_scale(&su.material, &s.committed);
-        assert!(
-            scale > 1.0,
-            "a bond is critical at λ = {lam}: scale {scale}"
-        );
-        assert_eq!(fe2::broken_bonds(&s.committed), 0);
-        (s.u.clone(), su.problem.force(&s))
-    });
-    let mut s = Solver::new(&su.model, &lin, su.options).unwrap();
-    s.solve_to(lam, 2, |_, _| {}).unwrap();
-    let du: Vec<f64> = u_fe2.iter().zip(&s.u).map(|(a, b)| a - b).collect();
-    let err = max_abs(&du) / max_abs(&s.u);
-    let r_lin = su.problem.force(&s);
-    let err_r = (r_fe2 - r_lin).abs() / r_lin.abs();
+    let (err, err_r, r_lin) = fe2_against_law(&su, &lin, lam);
     eprintln!("elastic FE² vs condensed law: max |Δu|/max |u| = {err:.3e}, reaction {err_r:.3e}");
     assert!(err <= 1e-8, "displacements differ by {err:.3e}");
     assert!(err_r <= 1e-8, "reactions differ by {err_r:.3e}");
@@ -146,14 +165,7 @@ fn elastic_fe2_equals_the_condensed_linear_law() {
 /// symmetric), which the comparison includes.
 #[test]
 fn elastic_gradient_fe2_equals_the_condensed_linear_law() {
-    let sets = [
-        "mesh.element=Q9F5L1",
-        "rve.order=gradient",
-        "mesh.nx=2",
-        "mesh.ny=4",
-        "output.vtk=false",
-    ];
-    let su = setup(2, &sets);
+    let su = setup(2, GRADIENT_SMALL);
     assert_eq!(su.model.formulation, Formulation::Gradient);
     let lam = 0.03;
     let lin = condensed_moduli(&su.material);
@@ -168,23 +180,7 @@ fn elastic_gradient_fe2_equals_the_condensed_linear_law() {
             .fold(0.0f64, |a, (i, j)| a.max(c[10 * i + j].abs())),
     );
     eprintln!("condensed 10×10: max |∂T/∂H| {tt:.4e}, max |∂T/∂G| {tq:.4e}");
-    let (u_fe2, r_fe2) = with_threads(2, || {
-        let mut s = Solver::new(&su.model, &su.material, su.options).unwrap();
-        s.solve_to(lam, 2, |_, _| {}).unwrap();
-        let scale = fe2::critical_scale(&su.material, &s.committed);
-        assert!(
-            scale > 1.0,
-            "a bond is critical at λ = {lam}: scale {scale}"
-        );
-        assert_eq!(fe2::broken_bonds(&s.committed), 0);
-        (s.u.clone(), su.problem.force(&s))
-    });
-    let mut s = Solver::new(&su.model, &lin, su.options).unwrap();
-    s.solve_to(lam, 2, |_, _| {}).unwrap();
-    let du: Vec<f64> = u_fe2.iter().zip(&s.u).map(|(a, b)| a - b).collect();
-    let err = max_abs(&du) / max_abs(&s.u);
-    let r_lin = su.problem.force(&s);
-    let err_r = (r_fe2 - r_lin).abs() / r_lin.abs();
+    let (err, err_r, r_lin) = fe2_against_law(&su, &lin, lam);
     eprintln!(
         "elastic gradient FE² vs condensed law: max |Δu|/max |u| = {err:.3e}, reaction {err_r:.3e}"
     );
@@ -309,6 +305,19 @@ fn a_rejected_and_retried_step_equals_never_having_tried() {
     });
 }
 
+/// The first damaged step: from the state of 10 event steps plus one break pass
+/// ([`to_damaged`]), a 60 % load increment solved to a relative residual of 1e-13; its
+/// residual sequence and the bonds broken.
+fn first_damaged_step(su: &Setup) -> (Vec<f64>, usize) {
+    let mut s = to_damaged(su, 10);
+    let target = s.lambda * 1.6;
+    s.options.tol_residual = 1e-13;
+    let mut res = Vec::new();
+    s.solve_to(target, 1, |_, r| res = r.residuals.clone())
+        .unwrap();
+    (res, fe2::broken_bonds(&s.committed))
+}
+
 /// Newton's rate. In the elastic regime the small-displacement-beam RVE is exactly linear and
 /// the tangent predictor solves each step exactly (0 iterations, asserted). The first damaged
 /// step (after the first bond failures, a macro increment of 60 %) from the damaged state:
@@ -334,12 +343,7 @@ fn newton_rate_elastic_and_first_damaged_step() {
         }
         let su = setup(2, &sets);
         with_threads(2, || {
-            let mut s = to_damaged(&su, 10);
-            let target = s.lambda * 1.6;
-            s.options.tol_residual = 1e-13;
-            let mut res = Vec::new();
-            s.solve_to(target, 1, |_, r| res = r.residuals.clone())
-                .unwrap();
+            let (res, _) = first_damaged_step(&su);
             eprintln!("contacts {contacts}: damaged step residuals {res:?}");
             if contacts {
                 assert!(res[0] > 1e-8, "the step must start out of balance: {res:?}");
@@ -368,27 +372,12 @@ fn newton_rate_elastic_and_first_damaged_step() {
 /// variables would leave a residual of the order of its error times the increment (≈ 1e-3).
 #[test]
 fn gradient_damaged_step_is_solved_by_the_predictor_without_contacts() {
-    let sets = [
-        "mesh.element=Q9F5L1",
-        "rve.order=gradient",
-        "mesh.nx=2",
-        "mesh.ny=4",
-        "output.vtk=false",
-        "rve.newton.tol=1e-14",
-        "rve.contact.E_p=0.0",
-    ];
+    let mut sets = GRADIENT_SMALL.to_vec();
+    sets.extend(["rve.newton.tol=1e-14", "rve.contact.E_p=0.0"]);
     let su = setup(2, &sets);
     with_threads(2, || {
-        let mut s = to_damaged(&su, 10);
-        let target = s.lambda * 1.6;
-        s.options.tol_residual = 1e-13;
-        let mut res = Vec::new();
-        s.solve_to(target, 1, |_, r| res = r.residuals.clone())
-            .unwrap();
-        eprintln!(
-            "gradient, no contacts: {} bonds broken, damaged step residuals {res:?}",
-            fe2::broken_bonds(&s.committed)
-        );
+        let (res, broken) = first_damaged_step(&su);
+        eprintln!("gradient, no contacts: {broken} bonds broken, damaged step residuals {res:?}");
         assert!(res[0] <= 1e-7, "{res:?}");
         assert!(res.len() <= 2 && res[res.len() - 1] <= 1e-12, "{res:?}");
     });
