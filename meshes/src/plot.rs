@@ -135,6 +135,8 @@ impl LinePlot {
                     .x_desc(&self.x_label)
                     .y_desc(&self.y_label)
                     .label_style(("sans-serif", 14))
+                    .x_label_formatter(&|v| tick(*v))
+                    .y_label_formatter(&|v| tick(*v))
                     .draw()
                     .map_err(|e| err(path, e))?;
                 for (i, s) in self.series.iter().enumerate() {
@@ -196,6 +198,27 @@ impl LinePlot {
         }
         root.present().map_err(|e| err(path, e))?;
         Ok(())
+    }
+}
+
+/// An axis tick label with at most four significant digits: plain for 1e-3 ≤ |v| < 1e4,
+/// otherwise in exponent form (the default formatting prints the binary round-off of log-axis
+/// ticks, "0.6000000000000001").
+pub fn tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if !(1e-3..1e4).contains(&a) {
+        let s = format!("{v:.1e}");
+        return s.replace(".0e", "e");
+    }
+    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
     }
 }
 
@@ -430,6 +453,20 @@ impl PolarPlot {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_drop_round_off() {
+        assert_eq!(tick(0.6000000000000001), "0.6");
+        assert_eq!(tick(0.30000000000000004), "0.3");
+        assert_eq!(tick(2.5), "2.5");
+        assert_eq!(tick(1500.0), "1500");
+        assert_eq!(tick(0.01), "0.01");
+        assert_eq!(tick(1e-5), "1e-5");
+        assert_eq!(tick(2.5e-7), "2.5e-7");
+        assert_eq!(tick(-0.125), "-0.125");
+        assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(3e5), "3e5");
+    }
 
     #[test]
     fn writes_pngs() {
