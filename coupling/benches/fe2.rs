@@ -5,15 +5,20 @@
 //!     1 and 2 threads in the same run, and the parallel efficiency t₁ / (2 t₂). The run is the
 //!     default scene's event-driven path for a fixed number of steps (elastic steps, then the
 //!     first bond failures: damaged RVEs solved by Newton), medians of `REPEATS` runs.
-//! (c) Speed versus error: the reaction at λ = `LAMBDA_C` (the elastic regime of every
-//!     configuration: near and past the peak the reaction jumps with the first failures, which
-//!     occur at a different λ on each mesh, so a reaction error there measures nothing;
-//!     staggered Newton path in 12 steps) over RVE size and macro mesh, against
-//!     the fine FE² reference (16 × 32 elements, RVE_9), next to the wall time (2 threads).
+//! (c) Speed versus error, for the micropolar coupling (the default scene) and the
+//!     second-gradient one (its Q9F5L1 twin, `scenes/fe2_gradient.toml`), over RVE size and
+//!     macro mesh, each against a fine FE² reference of its own formulation (a finer mesh and a
+//!     larger RVE than any row), with the wall time (2 threads, set-up included):
+//!     - the elastic reaction at λ = `LAMBDA_C` (staggered Newton path in 12 steps): the
+//!       specimen's stiffness, where the error is the RVE size effect alone (the elastic field
+//!       is homogeneous: the imperfection only weakens bonds, so the mesh hardly matters);
+//!     - the peak reaction (the scene's event-driven path, stopped once the force falls below
+//!       `PEAK_STOP` of its peak): the first failures in the weakened disc, where the mesh
+//!       (resolving the disc) and the RVE (its weakest bonds) both enter.
 //!
 //! `cargo bench -p coupling --bench fe2 -- OUT_DIR` writes `fe2_scaling.csv`,
 //! `fe2_speed_error.csv`, `fe2.md` (both tables) and `fe2_scaling.png`,
-//! `fe2_speed_error.png` to OUT_DIR (default `scripts/bench/results/fe2` relative to the working directory, which `cargo bench` sets to `coupling/`; the script passes an absolute path); with `--c-only` only
+//! `fe2_speed_error.png`, `fe2_speed_error_peak.png` to OUT_DIR (default `scripts/bench/results/fe2` relative to the working directory, which `cargo bench` sets to `coupling/`; the script passes an absolute path); with `--c-only` only
 //! (c), its table in `fe2_c.md`; with `--b-only` only (b), its table in `fe2_b.md`.
 
 use coupling::fe2::{self, LoadPath, Setup};
@@ -30,6 +35,8 @@ const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
 const REPEATS: usize = 5;
 const STEPS_B: usize = 12;
 const LAMBDA_C: f64 = 0.03;
+/// The peak runs stop once the force falls below this fraction of its peak.
+const PEAK_STOP: f64 = 0.9;
 
 fn setup(threads: usize, sets: &[String]) -> Setup {
     let ov = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
@@ -188,6 +195,86 @@ fn sets(nx: usize, size: u32) -> Vec<String> {
     ]
 }
 
+/// Peak reaction of the scene's event-driven path, stopped once the force falls below
+/// `PEAK_STOP` of its peak; wall time (setup included) and the bonds broken at the end.
+fn peak(sets: &[String], threads: usize) -> (f64, f64, usize) {
+    let t = Instant::now();
+    let mut sets = sets.to_vec();
+    sets.push(format!("solver.stop_fraction={PEAK_STOP}"));
+    let su = setup(threads, &sets);
+    let (p, nb) = with_threads(threads, || {
+        let mut p: f64 = 0.0;
+        let (s, _) = fe2::drive(
+            &su.problem,
+            &su.model,
+            &su.material,
+            su.options,
+            su.path,
+            |s, _, _| p = p.max(su.problem.force(s)),
+        )
+        .unwrap();
+        (p, fe2::broken_bonds(&s.committed))
+    });
+    (p, t.elapsed().as_secs_f64(), nb)
+}
+
+/// The macro formulation of a (c) configuration: the default scene (micropolar Q4/Q4, RVEs
+/// with prescribed boundary rotations) or its second-gradient twin `scenes/fe2_gradient.toml`
+/// (Q9F5L1, gradient RVEs), each with its own meshes, RVE sizes and fine reference.
+#[derive(Debug, Clone, Copy)]
+enum Formulation {
+    Micropolar,
+    Gradient,
+}
+
+impl Formulation {
+    fn name(self) -> &'static str {
+        match self {
+            Formulation::Micropolar => "micropolar",
+            Formulation::Gradient => "second gradient",
+        }
+    }
+
+    fn element(self) -> &'static str {
+        match self {
+            Formulation::Micropolar => "Q4/Q4",
+            Formulation::Gradient => "Q9F5L1",
+        }
+    }
+
+    fn sets(self, nx: usize, size: u32) -> Vec<String> {
+        let mut v = sets(nx, size);
+        if let Formulation::Gradient = self {
+            v.push("mesh.element=Q9F5L1".into());
+            v.push("rve.order=gradient".into());
+        }
+        v
+    }
+
+    /// Macro meshes (nx; ny = 2 nx) of the table.
+    fn meshes(self) -> &'static [usize] {
+        match self {
+            Formulation::Micropolar => &[4, 8, 16],
+            Formulation::Gradient => &[2, 4, 8],
+        }
+    }
+
+    fn sizes(self) -> &'static [u32] {
+        match self {
+            Formulation::Micropolar => &[5, 7, 9, 11, 13],
+            Formulation::Gradient => &[5, 7, 9, 11],
+        }
+    }
+
+    /// The fine reference: (nx, RVE size).
+    fn reference(self) -> (usize, u32) {
+        match self {
+            Formulation::Micropolar => (32, 19),
+            Formulation::Gradient => (16, 19),
+        }
+    }
+}
+
 fn plot(path: PathBuf, title: &str, xl: &str, yl: &str, series: Vec<meshes::plot::Series>) {
     let p = meshes::plot::LinePlot {
         title: title.into(),
@@ -321,48 +408,106 @@ fn main() {
         return;
     }
     // (c)
-    let (f_ref, t_ref, nb_ref) = reaction(&sets(16, 9), 2);
-    eprintln!("(c) reference 16x32 RVE_9: {f_ref:.6} kN in {t_ref:.1} s ({nb_ref} bonds broken)");
-    let mut csv = format!(
-        "nx,ny,rve_size,reaction_kN,rel_error,wall_s,broken_bonds\n16,32,9,{f_ref:.8},0,{t_ref:.3},{nb_ref}\n"
+    let mut csv = String::from(
+        "formulation,element,nx,ny,rve_size,reaction_kN,reaction_rel_error,reaction_wall_s,peak_kN,peak_rel_error,peak_wall_s,peak_broken_bonds\n",
     );
-    writeln!(md, "\n### (c) speed versus error: reaction at λ = {LAMBDA_C} (top displacement {:.4} cm) against the 16×32 / RVE_9 reference ({f_ref:.5} kN, {t_ref:.1} s), 2 threads\n", LAMBDA_C * 0.16).unwrap();
-    md.push_str("| mesh | RVE | reaction (kN) | relative error | wall time (s) | bonds broken |\n|---|---|---|---|---|---|\n");
-    let mut se: Vec<meshes::plot::Series> = Vec::new();
-    for nx in [2usize, 4, 8] {
-        let mut xs = Vec::new();
-        let mut ys = Vec::new();
-        for size in [5u32, 7, 9] {
-            let (f, t, nb) = reaction(&sets(nx, size), 2);
-            let err = (f - f_ref).abs() / f_ref.abs();
-            eprintln!(
-                "(c) {nx}x{} RVE_{size}: {f:.6} kN, error {err:.3e}, {t:.2} s",
-                2 * nx
-            );
-            writeln!(csv, "{nx},{},{size},{f:.8},{err:.6e},{t:.3},{nb}", 2 * nx).unwrap();
-            writeln!(
-                md,
-                "| {nx}×{} | RVE_{size} | {f:.5} | {err:.2e} | {t:.2} | {nb} |",
-                2 * nx
-            )
-            .unwrap();
-            xs.push(t);
-            ys.push(err.max(1e-16));
+    writeln!(md, "\n### (c) speed versus error, 2 threads: the elastic reaction at λ = {LAMBDA_C} (top displacement {:.4} cm; staggered path, 12 steps) and the peak reaction (event-driven path until the force falls below {PEAK_STOP} of its peak), each against a fine FE² reference (finer mesh and larger RVE) of the same formulation; wall times include the set-up\n", LAMBDA_C * 0.16).unwrap();
+    md.push_str("| formulation | mesh | RVE | reaction (kN) | error | wall (s) | peak (kN) | error | wall (s) | bonds broken at the end |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut se_elastic: Vec<meshes::plot::Series> = Vec::new();
+    let mut se_peak: Vec<meshes::plot::Series> = Vec::new();
+    for form in [Formulation::Micropolar, Formulation::Gradient] {
+        let (rnx, rsize) = form.reference();
+        let rs = form.sets(rnx, rsize);
+        let (f_ref, t_ref, _) = reaction(&rs, 2);
+        let (p_ref, tp_ref, nb_ref) = peak(&rs, 2);
+        eprintln!(
+            "(c) {} reference {rnx}x{} RVE_{rsize}: reaction {f_ref:.6} kN ({t_ref:.1} s), peak {p_ref:.6} kN ({tp_ref:.1} s, {nb_ref} bonds)",
+            form.name(),
+            2 * rnx
+        );
+        writeln!(
+            csv,
+            "{},{},{rnx},{},{rsize},{f_ref:.8},0,{t_ref:.3},{p_ref:.8},0,{tp_ref:.3},{nb_ref}",
+            form.name(),
+            form.element(),
+            2 * rnx
+        )
+        .unwrap();
+        writeln!(
+            md,
+            "| {} ({}) | **{rnx}×{}** | **RVE_{rsize}** | {f_ref:.5} | reference | {t_ref:.2} | {p_ref:.5} | reference | {tp_ref:.2} | {nb_ref} |",
+            form.name(),
+            form.element(),
+            2 * rnx
+        )
+        .unwrap();
+        for &nx in form.meshes() {
+            let mut xs = Vec::new();
+            let mut ys = Vec::new();
+            let mut xp = Vec::new();
+            let mut yp = Vec::new();
+            for &size in form.sizes() {
+                let cs = form.sets(nx, size);
+                let (f, t, _) = reaction(&cs, 2);
+                let (p, tp, nb) = peak(&cs, 2);
+                let err = (f - f_ref).abs() / f_ref.abs();
+                let perr = (p - p_ref).abs() / p_ref.abs();
+                eprintln!(
+                    "(c) {} {nx}x{} RVE_{size}: reaction {f:.6} kN, error {err:.3e}, {t:.2} s; peak {p:.6} kN, error {perr:.3e}, {tp:.2} s",
+                    form.name(),
+                    2 * nx
+                );
+                writeln!(
+                    csv,
+                    "{},{},{nx},{},{size},{f:.8},{err:.6e},{t:.3},{p:.8},{perr:.6e},{tp:.3},{nb}",
+                    form.name(),
+                    form.element(),
+                    2 * nx
+                )
+                .unwrap();
+                writeln!(
+                    md,
+                    "| {} | {nx}×{} | RVE_{size} | {f:.5} | {err:.2e} | {t:.2} | {p:.5} | {perr:.2e} | {tp:.2} | {nb} |",
+                    form.name(),
+                    2 * nx
+                )
+                .unwrap();
+                xs.push(t);
+                ys.push(err.max(1e-16));
+                xp.push(tp);
+                yp.push(perr.max(1e-16));
+            }
+            let name = format!("{} {nx}×{}, RVE_{:?}", form.name(), 2 * nx, form.sizes());
+            se_elastic.push(meshes::plot::Series {
+                name: name.clone(),
+                x: xs,
+                y: ys,
+                points: true,
+            });
+            se_peak.push(meshes::plot::Series {
+                name,
+                x: xp,
+                y: yp,
+                points: true,
+            });
         }
-        se.push(meshes::plot::Series {
-            name: format!("{nx}×{} elements, RVE_5/7/9", 2 * nx),
-            x: xs,
-            y: ys,
-            points: true,
-        });
     }
     std::fs::write(out.join("fe2_speed_error.csv"), &csv).unwrap();
     plot(
         out.join("fe2_speed_error.png"),
-        "FE² reaction error vs wall time (reference 16×32, RVE_9)",
+        &format!(
+            "FE² elastic reaction (λ = {LAMBDA_C}) error vs wall time, against the fine reference"
+        ),
         "wall time (s)",
         "relative reaction error",
-        se,
+        se_elastic,
+    );
+    plot(
+        out.join("fe2_speed_error_peak.png"),
+        "FE² peak reaction error vs wall time, against the fine reference",
+        "wall time (s)",
+        "relative peak error",
+        se_peak,
     );
     let name = if c_only { "fe2_c.md" } else { "fe2.md" };
     std::fs::write(out.join(name), &md).unwrap();

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # FE² benchmarks (b) wall time per load step vs Gauss points and RVE size, 1 vs 2 threads, and
-# (c) speed versus error against a fine FE² reference. About 5–10 minutes on 2 cores.
-# Writes scripts/bench/results/fe2/{fe2.md, fe2_scaling.csv, fe2_speed_error.csv, *.png}.
+# (c) speed versus error against a fine FE² reference (micropolar and second gradient). About 8–12 minutes on 2 cores.
+# Writes scripts/bench/results/fe2/{fe2.md, fe2_scaling.csv, fe2_speed_error.csv, *.png}; --b-only or --c-only runs one of them.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 FEDEM_PROGRESS=0 cargo bench -p coupling --bench fe2 -- "$PWD/scripts/bench/results/fe2" "$@"
