@@ -56,8 +56,11 @@
 //!    shear strain as "inside": a population selected on a correlated variable.
 //!    Couple stresses are referred to the centroid of the RVE polygon (micro_dem
 //!    `micropolar` module doc); about the base particle, as before, the ratio was 1.7;
-//! 5. fig. 8.16: the volume term (8.39) does not change the asymmetry of RVE_5 in the band:
-//!    its mean |T^vol_12 − T^vol_21| is below a fifth of the mean |T_12 − T_21|.
+//! 5. figs. 8.16–8.17: the volume term (8.39) does not change the asymmetry of RVE_5 in the
+//!    band: the mean |T12 − T21| of the complete stress T − T^vol (fig. 8.17) is within 10 % of
+//!    that of T (fig. 8.13), window means of the band population. Printed: the volume term's
+//!    own mean |T^vol_12 − T^vol_21| against the mean |T12 − T21| (fig. 8.16; it fluctuates
+//!    about zero, so its part of the sum is smaller than its size).
 
 mod homogenize_common;
 
@@ -201,10 +204,15 @@ fn check(out: &Path) {
     let g = |z: &str, pop: &str, key: &str| f(&band[z][pop][key]);
     let vol = g("RVE_5", "band", "abs_asymmetry_volume_term_post");
     let asym = g("RVE_5", "band", "abs_asymmetry_post");
-    println!("RVE_5 band after localization: |T12 − T21| {asym:.4}, volume term {vol:.4}");
+    let complete = g("RVE_5", "band", "abs_asymmetry_complete_post");
+    let change = (complete - asym).abs() / asym;
+    println!(
+        "RVE_5 band after localization: |T12 − T21| {asym:.4}, of the complete stress T − T^vol {complete:.4} (change {change:.3}), volume term alone {vol:.4} ({:.3} of the asymmetry)",
+        vol / asym
+    );
     assert!(
-        vol <= 0.2 * asym,
-        "volume term {vol:.4} vs asymmetry {asym:.4}"
+        change <= 0.1,
+        "the volume term changes the asymmetry by {change:.3}: {asym:.4} → {complete:.4}"
     );
 
     // Timing of the passes (reported; the bench measures it properly).

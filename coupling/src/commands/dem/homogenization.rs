@@ -31,15 +31,24 @@
 //! `summary.json` `results.homogenization` holds the configuration, the realized RVE sizes,
 //! `mean_T` (per size, adjusted if `adjust_volume`), `mean_T_unadjusted`, `nominal_T` at the
 //! last output step, the `⟨⟨·⟩⟩` histories, the profile of `T22^i/⟨⟨T22⟩⟩` along the vertical
-//! line `profile_x` (fig. 8.10; its standard deviation per size and stage), and the histories
-//! of two selected RVEs: **inside** the band, the base whose smallest RVE has the largest shear
-//! strain `√(((ε11−ε22)/2)² + ((ε12+ε21)/2)²)` at stage c, and **outside**, the smallest; the
-//! same statistics over populations (`band`: the 5 % of the bases with the largest shear
-//! strain of the smallest RVE at stage c, `outside`: the lower half; histories and window
-//! means before localization, outputs 1..=a, and after it, b2..=c), including the change of
-//! `⟨M̄⟩` and of the asymmetry since stage a (the part created by the deformation; a fixed
-//! RVE of a Voronoi packing carries a couple stress proportional to the load, from the
-//! eccentric contact normals of its boundary particles); the
+//! line `profile_x` (fig. 8.10; its standard deviation per size and stage); the band
+//! (`band`), located by [`micro_dem::homogenize::locate`] at every output from b2 to c on the
+//! particle-rotation increments `|φ − φ_a|` of the base particles since stage a: the first
+//! band's centre line (largest mean increment within 1 cm), a second band clear of it, the
+//! **inside** population (within 1 cm of the first line) and the **outside** one (farther than
+//! 11 cm from both lines), with their histories (the populations of stage c), window means
+//! before localization (outputs 1..=a, the populations of c) and after it (b2..=c, each
+//! output's own populations), the inside/outside ratios after it, the asymmetry of the
+//! volume term and of the complete stress T − T^vol (8.39) (figs. 8.16–8.17), and the change
+//! of `⟨M̄⟩` and of the asymmetry since stage a (the part created by the deformation; a fixed RVE of a
+//! Voronoi packing carries a couple stress proportional to the load, from the eccentric
+//! contact normals of its boundary particles); the histories of two selected RVEs
+//! (`selected`: the base nearest the first band's centre line at c, and the one farthest from
+//! both lines); when bonds have broken, the crack line (`crack`: the vertical line `x0` in the
+//! right half of the bases with the smallest vertical spread of the broken bonds, their mean
+//! height `y_c`, and the first output at which the tip has run one diameter of the largest RVE
+//! past it), along which, at that output, fig. 9.4 is plotted (else along `profile_x` at
+//! stage b); the
 //! timing of the passes against the DEM steps. Files: `homogenization.pvd` (+ `.vtu` frames
 //! at the evaluations that fall on `output.vtk_every`, and the first and last: the base
 //! particles in the deformed state with every field), `homogenization.csv` (the
@@ -56,6 +65,10 @@ use micro_dem::bond::beam_interaction::BeamBonds;
 use micro_dem::bond::interface::interaction::InterfaceBonds;
 use micro_dem::geometry::{Polygon, Vec2, convex_hull};
 use micro_dem::homogenize::gradient::{FitError, FitOrder};
+use micro_dem::homogenize::locate::{
+    BandRule, Bands, CrackLine, CrackRule, Line, crack_line, crack_tip, locate_bands,
+    output_after_tip,
+};
 use micro_dem::homogenize::micropolar::{Adjustment, MicropolarOptions};
 use micro_dem::homogenize::pass::{Homogenizer, PassOptions, RveResult};
 use micro_dem::homogenize::rve::{Assembly, Rve, RveSize, base_particles};
@@ -88,8 +101,8 @@ enum Fld {
     P2,
 }
 const NF: usize = 16;
-/// Per-RVE, per-order gradient record: |F|, |G|, |K|, |w̃|.
-const NG: usize = 4;
+/// Per-RVE, per-order gradient record: |F|, |G|, |K|, |w̃|, |F − I|.
+const NG: usize = 5;
 
 /// Sample means of one size at one output.
 #[derive(Clone, Copy)]
@@ -161,6 +174,22 @@ struct MapFigure {
     range: Option<(f64, f64)>,
 }
 
+/// A per-RVE quantity at (output, base).
+type PerBase<'a> = dyn Fn(usize, usize) -> f64 + 'a;
+
+/// The crack line of a run and what the profile of fig. 9.4 needs.
+struct Crack {
+    line: CrackLine,
+    /// How far past the line the tip must be (cm).
+    beyond: f64,
+    /// The first output after the tip has passed, if it did.
+    output: Option<usize>,
+    /// The tip's x at every output.
+    tip: Vec<f64>,
+    /// The base particles on the line, by y.
+    profile: Vec<usize>,
+}
+
 /// The homogenization of one DEM run.
 pub struct Homogenization {
     file: String,
@@ -195,6 +224,13 @@ pub struct Homogenization {
     ghist: Vec<f64>,
     /// output × base × 2: current base positions.
     pos: Vec<f64>,
+    /// output × base: current base rotations.
+    rot: Vec<f64>,
+    /// Whether beam bond `k` (then interface bond `k`) has been seen broken.
+    seen_broken: [Vec<bool>; 2],
+    /// The broken bonds: reference midpoint and the first output at which each was broken.
+    breaks: Vec<([f64; 2], usize)>,
+    spacing: f64,
     vtk: std::cell::RefCell<Series>,
     pass_s: Vec<f64>,
     step_s: Vec<f64>,
@@ -400,6 +436,10 @@ impl Homogenization {
             hist: Vec::new(),
             ghist: Vec::new(),
             pos: Vec::new(),
+            rot: Vec::new(),
+            seen_broken: [Vec::new(), Vec::new()],
+            breaks: Vec::new(),
+            spacing,
             vtk: std::cell::RefCell::new(Series::default()),
             pass_s: Vec::new(),
             step_s: Vec::new(),
@@ -582,6 +622,41 @@ impl Homogenization {
         for &b in &self.bases {
             self.pos.push(self.x[b].x);
             self.pos.push(self.x[b].y);
+            self.rot.push(self.phi[b]);
+        }
+        // Bonds broken since the last output, by their reference midpoints (as
+        // `broken_bonds.csv`), for the crack line.
+        let o = self.steps.len() - 1;
+        let nets = [
+            sim.find_interaction::<BeamBonds>().map(|b| {
+                (
+                    b.network(),
+                    (0..b.network().len())
+                        .map(|k| b.is_intact(k))
+                        .collect::<Vec<_>>(),
+                )
+            }),
+            sim.find_interaction::<InterfaceBonds>().map(|b| {
+                (
+                    b.network(),
+                    (0..b.network().len())
+                        .map(|k| b.is_intact(k))
+                        .collect::<Vec<_>>(),
+                )
+            }),
+        ];
+        for (kind, net) in nets.into_iter().enumerate() {
+            if let Some((net, intact)) = net {
+                let seen = &mut self.seen_broken[kind];
+                seen.resize(intact.len(), false);
+                for (k, ok) in intact.iter().enumerate() {
+                    if !ok && !seen[k] {
+                        seen[k] = true;
+                        let m = net.bond(k).midpoint();
+                        self.breaks.push(([m.x, m.y], o));
+                    }
+                }
+            }
         }
         let mut means = Vec::new();
         for s in 0..self.sizes.len() {
@@ -633,6 +708,7 @@ impl Homogenization {
                         g.g_norm(),
                         g.k_norm(),
                         g.w_mean.norm(),
+                        g.h.norm(),
                     ]);
                 }
             }
@@ -667,6 +743,65 @@ impl Homogenization {
     fn shear_strain(&self, out: usize, s: usize, b: usize) -> f64 {
         let e = |f| self.h(out, s, b, f);
         (0.5 * (e(Fld::E11) - e(Fld::E22))).hypot(0.5 * (e(Fld::E12) + e(Fld::E21)))
+    }
+
+    /// The base particles' positions at output `o`.
+    fn points(&self, o: usize) -> Vec<[f64; 2]> {
+        let nb = self.nb();
+        self.pos[o * 2 * nb..(o + 1) * 2 * nb]
+            .chunks(2)
+            .map(|p| [p[0], p[1]])
+            .collect()
+    }
+
+    /// `|φ − φ_a|` of every base particle at output `o` since output `a`.
+    fn rotation_increment(&self, o: usize, a: usize) -> Vec<f64> {
+        let nb = self.nb();
+        (0..nb)
+            .map(|b| (self.rot[o * nb + b] - self.rot[a * nb + b]).abs())
+            .collect()
+    }
+
+    /// The bands at output `o` by the rotation increments since output `a` (`band` rule).
+    fn bands_at(&self, o: usize, a: usize) -> Option<Bands> {
+        locate_bands(
+            &self.points(o),
+            &self.rotation_increment(o, a),
+            &BandRule::default(),
+        )
+    }
+
+    /// The crack line, the output after its tip has passed, and the base particles on it
+    /// (`crack` rule): `None` without broken bonds or a line with enough of them.
+    fn crack(&self) -> Option<Crack> {
+        if self.breaks.is_empty() || self.steps.is_empty() {
+            return None;
+        }
+        let x: Vec<f64> = self.points(0).iter().map(|p| p[0]).collect();
+        let xmin = x.iter().copied().fold(f64::INFINITY, f64::min);
+        let xmax = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mids: Vec<[f64; 2]> = self.breaks.iter().map(|b| b.0).collect();
+        let line = crack_line(&mids, 0.5 * (xmin + xmax), xmax, &CrackRule::default())?;
+        let bt: Vec<f64> = self.breaks.iter().map(|b| self.time[b.1]).collect();
+        let bx: Vec<f64> = mids.iter().map(|m| m[0]).collect();
+        let nb = self.nb();
+        // One diameter of the largest RVE: the RVEs on the line see an open crack, not its tip.
+        let beyond = 2.0 * self.rves[(self.sizes.len() - 1) * nb].radius;
+        let output = output_after_tip(&self.time, &bt, &bx, line.x0, beyond);
+        let tip = self.time.iter().map(|&t| crack_tip(&bt, &bx, t)).collect();
+        // The bases within half a spacing of the line in the first output, by their y there.
+        let p0 = self.points(0);
+        let mut profile: Vec<usize> = (0..nb)
+            .filter(|&b| (p0[b][0] - line.x0).abs() <= 0.5 * self.spacing)
+            .collect();
+        profile.sort_by(|&i, &j| p0[i][1].total_cmp(&p0[j][1]));
+        Some(Crack {
+            line,
+            beyond,
+            output,
+            tip,
+            profile,
+        })
     }
 
     fn frame(&self, out: &OutDir, t: f64, res: &[RveResult]) -> Result<()> {
@@ -974,20 +1109,47 @@ impl Homogenization {
         prof.insert("spread_T22_ratio".into(), Value::Object(spread));
         hz.insert("profile".into(), Value::Object(prof));
 
-        // The selected RVEs (inside and outside the band).
+        // The band (micro_dem::homogenize::locate): its centre line and the populations at
+        // every output after localization, from the rotation increments since stage a.
         let c = stages[3];
-        let by = |b: &usize, d: &usize| {
-            self.shear_strain(c, 0, *b)
-                .total_cmp(&self.shear_strain(c, 0, *d))
+        let a0 = stages[0];
+        let bands: Vec<Option<Bands>> = (0..no)
+            .map(|o| (o >= stages[2]).then(|| self.bands_at(o, a0)).flatten())
+            .collect();
+        let at_c = bands[c].clone();
+        // Nearest to the first line and farthest from both: in the inside and the outside
+        // population whenever those are not empty.
+        let (inside, outside) = match &at_c {
+            Some(bd) => {
+                let pts = self.points(c);
+                let far = |i: usize| {
+                    let d1 = bd.first.distance(pts[i]);
+                    bd.second.map_or(d1, |l| d1.min(l.distance(pts[i])))
+                };
+                let near = (0..nb).min_by(|&i, &j| {
+                    bd.first
+                        .distance(pts[i])
+                        .total_cmp(&bd.first.distance(pts[j]))
+                });
+                let away = (0..nb).max_by(|&i, &j| far(i).total_cmp(&far(j)));
+                (near, away)
+            }
+            None => (None, None),
         };
-        let inside = (0..nb).max_by(by).unwrap_or(0);
-        let outside = (0..nb).min_by(by).unwrap_or(0);
         let mut sel = Map::new();
         sel.insert(
             "rule".into(),
-            json!("inside: the base whose smallest RVE has the largest shear strain at the last output; outside: the smallest"),
+            json!("at the last output (band rule of `band`): inside, the base nearest the first band's centre line; outside, the base farthest from both centre lines (in the inside and outside populations whenever these are not empty)"),
         );
-        for (name, b) in [("inside", inside), ("outside", outside)] {
+        sel.insert(
+            "located".into(),
+            json!(inside.is_some() && outside.is_some()),
+        );
+        let chosen: Vec<(&str, usize)> = match (inside, outside) {
+            (Some(i), Some(o)) => vec![("inside", i), ("outside", o)],
+            _ => Vec::new(),
+        };
+        for &(name, b) in &chosen {
             let base = self.bases[b];
             let xr = self.asm.centres()[base];
             let mut one = Map::new();
@@ -1038,77 +1200,151 @@ impl Homogenization {
         }
         hz.insert("selected".into(), Value::Object(sel));
 
-        // Band statistics: the populations inside and outside the localization zone.
-        let mut gamma: Vec<(f64, usize)> =
-            (0..nb).map(|b| (self.shear_strain(c, 0, b), b)).collect();
-        gamma.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let outside_set: Vec<usize> = gamma[..nb / 2].iter().map(|g| g.1).collect();
-        let band_set: Vec<usize> = gamma[nb - (nb / 20).max(1)..].iter().map(|g| g.1).collect();
-        let a0 = stages[0];
+        // Band statistics over the populations: histories with those of the last output;
+        // window means before localization (outputs 1..=a) with those of the last output, and
+        // after it (b2..=c) with each output's own, as the study of `biaxial_dense` asserts.
         let mut band = Map::new();
         band.insert(
             "rule".into(),
-            json!("band: the 5 % of the bases whose smallest RVE has the largest shear strain at the last output; outside: the lower half"),
+            json!("micro_dem::homogenize::locate, BandRule::default(): at every output from b2 to c, the field |φ − φ_a| (particle rotation since stage a) over the base particles at their current positions; the first band's centre line is the straight line (15°–165°, 1° apart; offsets 0.25 cm apart) with the largest mean field over the bases within 1 cm of it (at least 15), a second band the same among the bases more than 6 cm from the first; band (inside): within 1 cm of the first line; outside: farther than 11 cm from both lines"),
         );
-        band.insert("band_bases".into(), json!(band_set.len()));
-        band.insert("outside_bases".into(), json!(outside_set.len()));
-        for (s, size) in self.sizes.iter().enumerate() {
-            let mut m = Map::new();
-            for (name, set) in [("band", &band_set), ("outside", &outside_set)] {
-                let k = set.len() as f64;
-                let mean = |f: &dyn Fn(usize, usize) -> f64| -> Vec<f64> {
-                    (0..no)
-                        .map(|o| set.iter().map(|&b| f(o, b)).sum::<f64>() / k)
-                        .collect()
-                };
+        band.insert("located".into(), json!(at_c.is_some()));
+        let line_json = |l: &Line| -> Result<Value> {
+            Ok(json!({
+                "theta_deg": num(l.theta_deg, "band angle")?,
+                "offset_cm": num(l.offset, "band offset")?,
+                "mean_rotation_increment": num(l.score, "band score")?,
+                "bases_on_line": l.points,
+            }))
+        };
+        let mut per_output = Vec::new();
+        for (o, bd) in bands.iter().enumerate() {
+            if let Some(bd) = bd {
+                let field = self.rotation_increment(o, a0);
+                per_output.push(json!({
+                    "output": o,
+                    "first_band": line_json(&bd.first)?,
+                    "second_band": bd.second.as_ref().map(line_json).transpose()?,
+                    "inside_bases": bd.inside.len(),
+                    "outside_bases": bd.outside.len(),
+                    "outside_mean_rotation_increment": num(bd.outside_mean(&field), "outside |Δφ|")?,
+                }));
+            }
+        }
+        band.insert("outputs".into(), Value::Array(per_output));
+        if let Some(bd) = &at_c {
+            band.insert("first_band".into(), line_json(&bd.first)?);
+            band.insert(
+                "second_band".into(),
+                bd.second
+                    .as_ref()
+                    .map(line_json)
+                    .transpose()?
+                    .unwrap_or(Value::Null),
+            );
+            band.insert("inside_bases".into(), json!(bd.inside.len()));
+            band.insert("outside_bases".into(), json!(bd.outside.len()));
+            let windows: Vec<(usize, &Bands)> = bands
+                .iter()
+                .enumerate()
+                .filter_map(|(o, b)| b.as_ref().map(|b| (o, b)))
+                .collect();
+            for (s, size) in self.sizes.iter().enumerate() {
                 let dm = |o: usize, b: usize| {
                     (self.h(o, s, b, Fld::M1) - self.h(a0, s, b, Fld::M1))
                         .hypot(self.h(o, s, b, Fld::M2) - self.h(a0, s, b, Fld::M2))
                 };
                 let asym =
                     |o: usize, b: usize| self.h(o, s, b, Fld::T12) - self.h(o, s, b, Fld::T21);
-                let mut one = Map::new();
-                one.insert(
-                    "couple_stress_norm".into(),
-                    arr(&mean(&|o, b| self.couple_norm(o, s, b)), "band")?,
-                );
-                one.insert("couple_stress_change_norm".into(), arr(&mean(&dm), "band")?);
-                one.insert(
-                    "abs_asymmetry".into(),
-                    arr(&mean(&|o, b| asym(o, b).abs()), "band")?,
-                );
-                one.insert(
-                    "abs_asymmetry_change".into(),
-                    arr(&mean(&|o, b| (asym(o, b) - asym(a0, b)).abs()), "band")?,
-                );
-                one.insert(
-                    "abs_asymmetry_volume_term".into(),
-                    arr(&mean(&|o, b| self.h(o, s, b, Fld::TvolAsym).abs()), "band")?,
-                );
-                one.insert(
-                    "shear_strain".into(),
-                    arr(&mean(&|o, b| self.shear_strain(o, s, b)), "band")?,
-                );
-                // Window means: before localization (outputs 1..=a) and after it (b2..=c).
-                let keys: Vec<String> = one.keys().cloned().collect();
-                for key in keys {
-                    let v: Vec<f64> = one[&key]
-                        .as_array()
-                        .expect("series")
-                        .iter()
-                        .map(|x| x.as_f64().expect("number"))
-                        .collect();
-                    let w = |lo: usize, hi: usize| {
-                        v[lo..=hi].iter().sum::<f64>() / (hi + 1 - lo) as f64
-                    };
-                    one.insert(format!("{key}_pre"), num(w(1.min(a0), a0), "band")?);
-                    one.insert(format!("{key}_post"), num(w(stages[2], stages[3]), "band")?);
+                let quantities: [(&str, &PerBase); 7] = [
+                    ("couple_stress_norm", &|o, b| self.couple_norm(o, s, b)),
+                    ("couple_stress_change_norm", &dm),
+                    ("abs_asymmetry", &|o, b| asym(o, b).abs()),
+                    ("abs_asymmetry_change", &|o, b| {
+                        (asym(o, b) - asym(a0, b)).abs()
+                    }),
+                    ("abs_asymmetry_volume_term", &|o, b| {
+                        self.h(o, s, b, Fld::TvolAsym).abs()
+                    }),
+                    // The asymmetry of the complete stress T − T^vol of (8.39) (fig. 8.17).
+                    ("abs_asymmetry_complete", &|o, b| {
+                        (asym(o, b) - self.h(o, s, b, Fld::TvolAsym)).abs()
+                    }),
+                    ("shear_strain", &|o, b| self.shear_strain(o, s, b)),
+                ];
+                // An empty population (a sample too small for the outside distance) has no mean.
+                let pop_mean = |set: &[usize], o: usize, f: &dyn Fn(usize, usize) -> f64| {
+                    (!set.is_empty())
+                        .then(|| micro_dem::homogenize::locate::mean(set.iter().map(|&b| f(o, b))))
+                };
+                let mut m = Map::new();
+                let mut post = [[0.0; 2]; 7];
+                for (p, name) in ["band", "outside"].into_iter().enumerate() {
+                    let set_c: &[usize] = if p == 0 { &bd.inside } else { &bd.outside };
+                    let mut one = Map::new();
+                    for (q, (key, f)) in quantities.iter().enumerate() {
+                        if !set_c.is_empty() {
+                            let hist: Vec<f64> = (0..no)
+                                .map(|o| pop_mean(set_c, o, *f).expect("not empty"))
+                                .collect();
+                            one.insert(key.to_string(), arr(&hist, "band")?);
+                            let lo = 1.min(a0);
+                            let pre = hist[lo..=a0].iter().sum::<f64>() / (a0 + 1 - lo) as f64;
+                            one.insert(format!("{key}_pre"), num(pre, "band")?);
+                        } else {
+                            one.insert(key.to_string(), Value::Null);
+                            one.insert(format!("{key}_pre"), Value::Null);
+                        }
+                        let w: Vec<f64> = windows
+                            .iter()
+                            .filter_map(|(o, b)| {
+                                pop_mean(if p == 0 { &b.inside } else { &b.outside }, *o, *f)
+                            })
+                            .collect();
+                        let w = (!w.is_empty()).then(|| w.iter().sum::<f64>() / w.len() as f64);
+                        post[q][p] = w.unwrap_or(0.0);
+                        one.insert(
+                            format!("{key}_post"),
+                            w.map(|w| num(w, "band"))
+                                .transpose()?
+                                .unwrap_or(Value::Null),
+                        );
+                    }
+                    m.insert(name.into(), Value::Object(one));
                 }
-                m.insert(name.into(), Value::Object(one));
+                let mut ratios = Map::new();
+                for (q, (key, _)) in quantities.iter().enumerate() {
+                    if post[q][1] > 0.0 {
+                        ratios.insert(key.to_string(), num(post[q][0] / post[q][1], "ratio")?);
+                    }
+                }
+                m.insert("inside_over_outside_post".into(), Value::Object(ratios));
+                band.insert(size.name(), Value::Object(m));
             }
-            band.insert(size.name(), Value::Object(m));
         }
         hz.insert("band".into(), Value::Object(band));
+
+        // The crack line (micro_dem::homogenize::locate) for the profile of fig. 9.4.
+        let crack = self.crack();
+        if let Some(cr) = &crack {
+            hz.insert(
+                "crack".into(),
+                json!({
+                    "rule": "micro_dem::homogenize::locate, CrackRule::default(): among the vertical lines x0 (0.5 cm apart) from the centre to the right border of the base particles, the one with the smallest vertical spread of the broken bonds' reference midpoints within 2 cm (at least 3); y_c their mean y; output: the first at which the crack tip (the smallest x of the bonds broken by then; the crack runs towards -x) lies one diameter of the largest RVE beyond x0",
+                    "x0_cm": num(cr.line.x0, "x0")?,
+                    "spread_cm": num(cr.line.spread, "spread")?,
+                    "y_c_cm": num(cr.line.y_c, "y_c")?,
+                    "bonds_at_line": cr.line.bonds,
+                    "broken_bonds": self.breaks.len(),
+                    "beyond_cm": num(cr.beyond, "beyond")?,
+                    "output": cr.output,
+                    "step": cr.output.map(|o| self.steps[o]),
+                    "time_s": cr.output.map(|o| num(self.time[o], "time")).transpose()?,
+                    "tip_x_cm": cr.output.map(|o| num(cr.tip[o], "tip")).transpose()?,
+                    "profile_rves": cr.profile.len(),
+                }),
+            );
+        }
 
         // Gradient summaries.
         if !self.orders.is_empty() {
@@ -1226,7 +1462,7 @@ impl Homogenization {
         std::fs::write(&path, csv).map_err(|e| FedemError::io(&path, e))?;
 
         if self.png {
-            self.plots(out, stages, inside, outside)?;
+            self.plots(out, stages, &chosen, crack.as_ref())?;
         }
         let _ = ns;
         Ok(())
@@ -1284,7 +1520,13 @@ impl Homogenization {
         m.write(&path, 700).map_err(|e| io(&path, e))
     }
 
-    fn plots(&self, out: &OutDir, stages: [usize; 4], inside: usize, outside: usize) -> Result<()> {
+    fn plots(
+        &self,
+        out: &OutDir,
+        stages: [usize; 4],
+        chosen: &[(&str, usize)],
+        crack: Option<&Crack>,
+    ) -> Result<()> {
         let nb = self.nb();
         let no = self.steps.len();
         let names = ["a", "b", "b2", "c"];
@@ -1420,7 +1662,7 @@ impl Homogenization {
         let mut cs = Vec::new();
         let mut asy = Vec::new();
         for (s, size) in self.sizes.iter().enumerate() {
-            for (name, b) in [("inside", inside), ("outside", outside)] {
+            for &(name, b) in chosen {
                 let m: Vec<f64> = (0..no).map(|o| self.couple_norm(o, s, b)).collect();
                 let a: Vec<f64> = (0..no)
                     .map(|o| (self.h(o, s, b, Fld::T12) - self.h(o, s, b, Fld::T21)).abs())
@@ -1437,7 +1679,7 @@ impl Homogenization {
                 ));
             }
             let mut hill = Vec::new();
-            for (name, b) in [("inside", inside), ("outside", outside)] {
+            for &(name, b) in chosen {
                 hill.push(PlotSeries::line(
                     &format!("P_int {name}"),
                     strain,
@@ -1480,7 +1722,7 @@ impl Homogenization {
             asy,
         )?;
         let mut vol = Vec::new();
-        for (name, b) in [("inside", inside), ("outside", outside)] {
+        for &(name, b) in chosen {
             vol.push(PlotSeries::line(
                 &format!("contact part {name}"),
                 strain,
@@ -1550,20 +1792,40 @@ impl Homogenization {
                 )?;
             }
             let oi = self.orders.len() - 1;
-            let i = stages[1];
+            // Across the crack after its tip has passed when there is one (`crack`), else
+            // along `profile_x` at stage b.
+            let (i, profile, title) = match crack {
+                Some(Crack {
+                    output: Some(o),
+                    line,
+                    profile,
+                    ..
+                }) => (
+                    *o,
+                    profile,
+                    format!(
+                        "fig. 9.4: norms / median along x = {:.1} cm, crack at y = {:.1} cm, output {o}",
+                        line.x0, line.y_c
+                    ),
+                ),
+                _ => (
+                    stages[1],
+                    &self.profile,
+                    format!(
+                        "fig. 9.4: norms / median along x = {:.1} cm, stage b",
+                        self.profile_x
+                    ),
+                ),
+            };
             let mut series = Vec::new();
             for (s, size) in self.sizes.iter().enumerate() {
-                let y: Vec<f64> = self
-                    .profile
+                let y: Vec<f64> = profile
                     .iter()
                     .map(|&b| self.pos[(i * nb + b) * 2 + 1])
                     .collect();
-                for (f, fname) in [(0, "|F|"), (1, "|G|"), (2, "|K|")] {
-                    let v: Vec<f64> = self
-                        .profile
-                        .iter()
-                        .map(|&b| self.g(i, s, b, oi, f))
-                        .collect();
+                // |F − I| rather than |F|: the identity would flatten the peak at the crack.
+                for (f, fname) in [(4, "|F − I|"), (1, "|G|"), (2, "|K|")] {
+                    let v: Vec<f64> = profile.iter().map(|&b| self.g(i, s, b, oi, f)).collect();
                     let m = median(&v).max(1e-300);
                     series.push(PlotSeries::line(
                         &format!("{fname}* {}", size.name()),
@@ -1572,7 +1834,14 @@ impl Homogenization {
                     ));
                 }
             }
-            self.line_png(out, "hz_gradient_profile.png", &format!("gradient norms along x = {:.1} cm at stage b, scaled by their median (fig. 9.4)", self.profile_x), "y (cm)", "|.|* (scaled)", series)?;
+            self.line_png(
+                out,
+                "hz_gradient_profile.png",
+                &title,
+                "y (cm)",
+                "|.|* (scaled)",
+                series,
+            )?;
         }
         let _ = &self.file;
         Ok(())
