@@ -157,8 +157,14 @@ impl LinePlot {
                             .draw_series(pts.iter().map(|p| Circle::new(*p, 3, c.filled())))
                             .map_err(|e| err(path, e))?
                     } else {
+                        // Segment by segment: a polyline of width 2 gets mitred joins, which
+                        // spike far out of the frame where a path reverses (an event-driven
+                        // load path after the peak).
                         chart
-                            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                            .draw_series(
+                                pts.windows(2)
+                                    .map(|w| PathElement::new(vec![w[0], w[1]], c.stroke_width(2))),
+                            )
                             .map_err(|e| err(path, e))?
                     };
                     if !s.name.is_empty() {
@@ -201,7 +207,7 @@ impl LinePlot {
     }
 }
 
-/// An axis tick label with at most four significant digits: plain for 1e-3 ≤ |v| < 1e4,
+/// An axis tick label with at most four significant digits: plain for 1e-4 ≤ |v| < 1e5,
 /// otherwise in exponent form (the default formatting prints the binary round-off of log-axis
 /// ticks, "0.6000000000000001").
 pub fn tick(v: f64) -> String {
@@ -209,7 +215,7 @@ pub fn tick(v: f64) -> String {
         return format!("{v}");
     }
     let a = v.abs();
-    if !(1e-3..1e4).contains(&a) {
+    if !(1e-4..1e5).contains(&a) {
         let s = format!("{v:.1e}");
         return s.replace(".0e", "e");
     }
@@ -307,8 +313,9 @@ impl MapPlot {
         let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(path, e))?;
         let (main, bar) = root.split_horizontally(width.saturating_sub(90));
+        let title_size = fitting_font_size(&main, &self.title, 20.0, 11.0);
         let mut chart = ChartBuilder::on(&main)
-            .caption(&self.title, ("sans-serif", 20))
+            .caption(&self.title, ("sans-serif", title_size))
             .margin(10)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| err(path, e))?;
@@ -338,35 +345,67 @@ impl MapPlot {
     }
 }
 
+/// The largest font size from `max` down to `min` (steps of 1) at which `text` fits the width
+/// of `area` with a 10-pixel margin on each side (`min` if none does).
+fn fitting_font_size<'a>(
+    area: &DrawingArea<BitMapBackend<'a>, Shift>,
+    text: &str,
+    max: f64,
+    min: f64,
+) -> f64 {
+    let (w, _) = area.dim_in_pixel();
+    let mut size = max;
+    while size > min {
+        match area.estimate_text_size(text, &("sans-serif", size).into_text_style(area)) {
+            Ok((tw, _)) if tw + 20 <= w => break,
+            Err(_) => break,
+            _ => size -= 1.0,
+        }
+    }
+    size.max(min)
+}
+
+/// A vertical colour bar from `v0` (bottom) to `v1` (top) with five value ticks to its right
+/// and `label` written upwards beside them.
 fn draw_colorbar<'a>(
     area: &DrawingArea<BitMapBackend<'a>, Shift>,
     v0: f64,
     v1: f64,
     label: &str,
 ) -> Result<(), DrawingAreaErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>> {
-    let (_, h) = area.dim_in_pixel();
+    let (w, h) = area.dim_in_pixel();
     let top = 40i32;
     let bottom = h as i32 - 30;
     let n = (bottom - top).max(1);
     for k in 0..n {
         let t = 1.0 - k as f64 / n as f64;
         area.draw(&Rectangle::new(
-            [(10, top + k), (30, top + k + 1)],
+            [(6, top + k), (22, top + k + 1)],
             colormap(t).filled(),
         ))?;
     }
-    let style = ("sans-serif", 13).into_font();
+    let style = ("sans-serif", 12).into_font();
+    for k in 0..5 {
+        let t = k as f64 / 4.0;
+        let y = bottom - (t * n as f64).round() as i32;
+        area.draw(&PathElement::new(vec![(22, y), (26, y)], BLACK))?;
+        area.draw(&Text::new(
+            tick(v0 + t * (v1 - v0)),
+            (28, y - 6),
+            style.clone(),
+        ))?;
+    }
+    let vertical = ("sans-serif", 13)
+        .into_font()
+        .transform(FontTransform::Rotate270);
+    let (lw, _) = area
+        .estimate_text_size(label, &("sans-serif", 13).into_text_style(area))
+        .unwrap_or((0, 0));
     area.draw(&Text::new(
-        format!("{v1:.3e}"),
-        (5, top - 16),
-        style.clone(),
+        label.to_string(),
+        (w as i32 - 18, (top + bottom) / 2 + lw as i32 / 2),
+        vertical,
     ))?;
-    area.draw(&Text::new(
-        format!("{v0:.3e}"),
-        (5, bottom + 4),
-        style.clone(),
-    ))?;
-    area.draw(&Text::new(label.to_string(), (5, 8), style))?;
     Ok(())
 }
 
@@ -465,7 +504,39 @@ mod tests {
         assert_eq!(tick(2.5e-7), "2.5e-7");
         assert_eq!(tick(-0.125), "-0.125");
         assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(5e-4), "0.0005");
         assert_eq!(tick(3e5), "3e5");
+    }
+
+    /// A path that reverses sharply (an event-driven load path after the peak) stays inside
+    /// the frame: the outermost 8 pixels of the image, in the margin, keep the background.
+    #[test]
+    fn reversing_path_stays_in_the_frame() {
+        let dir = std::env::temp_dir().join(format!("fedem-plot-rev-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut x = vec![0.0];
+        let mut y = vec![0.0];
+        for k in 0..40 {
+            let f = 1.0 - 0.01 * k as f64;
+            x.extend([f, 0.7 * f + 0.001 * k as f64]);
+            y.extend([f, 0.69 * f]);
+        }
+        let p = LinePlot {
+            title: "reversals".into(),
+            series: vec![Series::line("path", &x, &y)],
+            ..Default::default()
+        };
+        let file = dir.join("rev.png");
+        p.write(&file, (600, 400)).unwrap();
+        let img = image::open(&file).unwrap().to_rgb8();
+        let (w, h) = img.dimensions();
+        let border = img
+            .enumerate_pixels()
+            .filter(|(i, j, _)| *i < 8 || *j < 8 || *i >= w - 8 || *j >= h - 8)
+            .filter(|(_, _, px)| px.0 != [255, 255, 255])
+            .count();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(border, 0, "pixels drawn in the margin");
     }
 
     #[test]
