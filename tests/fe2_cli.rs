@@ -188,6 +188,38 @@ fn newton_divergence_exits_3_naming_the_step() {
     assert!(s["curve"]["x"].as_array().unwrap().len() >= 2);
 }
 
+/// A macro mesh too coarse for a band (1 × 2 elements, RVE_9): the damage above half its
+/// peak sits at one Gauss point, so there is no band line to measure. The run completes and
+/// reports `band_width` and `band_angle_to_axis_deg` as null, every other result a number
+/// (before, it failed at output with exit 3, "band_width is NaN").
+#[test]
+fn a_mesh_too_coarse_for_a_band_reports_no_band() {
+    let (code, err, s, _) = run(
+        "no_band",
+        &[
+            "--set",
+            "mesh.nx=1",
+            "--set",
+            "mesh.ny=2",
+            "--set",
+            "rve.size=9",
+            "--set",
+            "output.vtk=false",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(s["stopped_by"], "completed");
+    let r = &s["results"];
+    assert!(
+        r["band_width"].is_null() && r["band_angle_to_axis_deg"].is_null(),
+        "{r}"
+    );
+    assert!(f(&s, "damaged_gauss_points") >= 1.0 && f(&s, "final_over_peak") < 1.0);
+    for (k, v) in r.as_object().unwrap() {
+        assert!(v.is_null() == k.starts_with("band_"), "results.{k} = {v}");
+    }
+}
+
 /// The second-gradient coupling through the command line: a Q9F5L1 macro mesh (2 × 4) with
 /// gradient-order RVE_7s runs past the peak; the Gauss-point output carries the double stress Q
 /// and the strain gradient G, nonzero (the RVE is not centrally symmetric, so even the uniform

@@ -777,14 +777,26 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                     if peak > 0.0 { last / peak } else { 0.0 },
                 ),
                 ("max_damage", max_damage),
-                ("band_width", band.width),
-                // the band line's angle to the loading (y) axis, in [0°, 90°]
-                ("band_angle_to_axis_deg", 90.0 - band.angle_deg.abs()),
                 ("damaged_gauss_points", damaged as f64),
                 ("broken_bonds", broken as f64),
                 ("dr_fallbacks", fallbacks as f64),
             ] {
                 summary.results.insert(key.into(), finite_json(v, key)?);
+            }
+            // No band to measure (no damage, or at fewer than two points: a coarse mesh):
+            // null, not a number.
+            for (key, v) in [
+                ("band_width", band.map(|b| b.width)),
+                // the band line's angle to the loading (y) axis, in [0°, 90°]
+                (
+                    "band_angle_to_axis_deg",
+                    band.map(|b| 90.0 - b.angle_deg.abs()),
+                ),
+            ] {
+                let v = v.map(|v| finite_json(v, key)).transpose()?;
+                summary
+                    .results
+                    .insert(key.into(), v.unwrap_or(serde_json::Value::Null));
             }
             summary.curve = curve.clone();
             summary.stopped_by = match end {

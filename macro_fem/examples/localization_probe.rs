@@ -87,11 +87,11 @@ fn main() {
                 let d: Vec<f64> = (0..r.gauss.x.len())
                     .map(|i| r.gauss.history[i * nh])
                     .collect();
-                let b = measure_band(&r.gauss.x, &d, &d, &r.gauss.area, 0.5);
+                let b = measure_band(&r.gauss.x, &d, &d, &r.gauss.area, 0.5).unwrap_or_default();
                 let kap: Vec<f64> = (0..r.gauss.x.len())
                     .map(|i| r.gauss.history[i * nh + 1])
                     .collect();
-                let bk = measure_band(&r.gauss.x, &d, &kap, &r.gauss.area, 0.5);
+                let bk = measure_band(&r.gauss.x, &d, &kap, &r.gauss.area, 0.5).unwrap_or_default();
                 println!(
                     "   strain band: width {:.4} ({:.1} el) angle {:.1}° centre ({:.3}, {:.3}) length {:.3}",
                     bk.width,

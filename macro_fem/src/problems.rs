@@ -441,18 +441,25 @@ pub struct BandMeasure {
 /// length L has I₁ = A L²/12), among the points within two fitted widths of the line, the
 /// area where `field` exceeds half its peak in that strip, divided by the strip length 2 s₀.
 /// The band's ends (at free edges, platens, the imperfection) do not enter.
+///
+/// `None` when there is no band to measure: no point with `fit` > 0, or a region R of fewer
+/// than two points or without extent (a single damaged point of a coarse mesh), where the
+/// line, and with it the width, is undefined.
 pub fn measure_band(
     x: &[[f64; 2]],
     fit: &[f64],
     field: &[f64],
     area: &[f64],
     central: f64,
-) -> BandMeasure {
+) -> Option<BandMeasure> {
     let fmax = fit.iter().cloned().fold(0.0, f64::max);
     if fmax <= 0.0 {
-        return BandMeasure::default();
+        return None;
     }
     let inside: Vec<usize> = (0..x.len()).filter(|&i| fit[i] > 0.5 * fmax).collect();
+    if inside.len() < 2 {
+        return None;
+    }
     let along =
         |i: usize, c: [f64; 2], t: [f64; 2]| (x[i][0] - c[0]) * t[0] + (x[i][1] - c[1]) * t[1];
     let across =
@@ -498,7 +505,13 @@ pub fn measure_band(
         .copied()
         .filter(|&i| across(i, c, t).abs() <= 3.0 * w)
         .collect();
+    if near.len() < 2 {
+        return None;
+    }
     let (c, t, s0, w_fit) = line(&near);
+    if !(s0 > 0.0 && w_fit.is_finite()) {
+        return None;
+    }
     let strip: Vec<usize> = (0..x.len())
         .filter(|&i| along(i, c, t).abs() <= s0 && across(i, c, t).abs() <= 2.0 * w_fit)
         .collect();
@@ -515,12 +528,13 @@ pub fn measure_band(
     } else if angle > 90.0 {
         angle -= 180.0;
     }
-    BandMeasure {
+    let m = BandMeasure {
         width,
         angle_deg: angle,
         center: c,
         measured_length: 2.0 * s0,
-    }
+    };
+    (m.width.is_finite() && m.angle_deg.is_finite() && c.iter().all(|v| v.is_finite())).then_some(m)
 }
 
 /// Width of a band that crosses a specimen of width `length` (e.g. the horizontal band of the
@@ -735,8 +749,56 @@ impl BiaxialProblem {
             };
             (b, band_width_across(&d, &g.area, hi - lo))
         } else {
-            let b = measure_band(&g.x, &d, &k, &g.area, 0.5);
-            (b, measure_band(&g.x, &d, &d, &g.area, 0.5).width)
+            // No band yet (no damage, or at one point only): width 0, as before any damage.
+            let b = measure_band(&g.x, &d, &k, &g.area, 0.5).unwrap_or_default();
+            let dw = measure_band(&g.x, &d, &d, &g.area, 0.5).map_or(0.0, |m| m.width);
+            (b, dw)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points of a 40 × 40 grid over [0, 4]² with unit-area weights.
+    fn grid() -> (Vec<[f64; 2]>, Vec<f64>) {
+        let x: Vec<[f64; 2]> = (0..1600)
+            .map(|k| [0.05 + 0.1 * (k % 40) as f64, 0.05 + 0.1 * (k / 40) as f64])
+            .collect();
+        let area = vec![0.01; x.len()];
+        (x, area)
+    }
+
+    /// A planted band at 30° to the x axis through the centre, 0.6 wide: its angle within a
+    /// degree and its width within the grid spacing.
+    #[test]
+    fn a_planted_band_is_measured() {
+        let (x, area) = grid();
+        let t = 30f64.to_radians();
+        let d: Vec<f64> = x
+            .iter()
+            .map(|p| {
+                let across = (p[0] - 2.0) * t.sin() - (p[1] - 2.0) * t.cos();
+                if across.abs() < 0.3 { 1.0 } else { 0.0 }
+            })
+            .collect();
+        let b = measure_band(&x, &d, &d, &area, 0.5).expect("a band");
+        assert!((b.angle_deg - 30.0).abs() < 1.0, "{b:?}");
+        assert!((b.width - 0.6).abs() < 0.1, "{b:?}");
+    }
+
+    /// Nothing to measure: no damage, or damage above half its peak at one point only.
+    #[test]
+    fn no_band_without_a_damaged_region() {
+        let (x, area) = grid();
+        let zero = vec![0.0; x.len()];
+        assert_eq!(measure_band(&x, &zero, &zero, &area, 0.5), None);
+        let mut one = zero.clone();
+        one[820] = 0.3;
+        one[100] = 0.1;
+        assert_eq!(measure_band(&x, &one, &one, &area, 0.5), None);
+        let nan = vec![f64::NAN; x.len()];
+        assert_eq!(measure_band(&x, &nan, &nan, &area, 0.5), None);
     }
 }
