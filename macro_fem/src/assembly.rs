@@ -1797,6 +1797,32 @@ fn element_kernel<M: Material>(
     // The mixed constraint terms are added to the full element matrix point by point.
     let symmetric =
         with_k && material.symmetric_tangent() && bbar.as_ref().is_none_or(|b| b.mixed.is_none());
+    // Expensive materials: every point's response first, one task per point
+    // (`Material::parallel_points`); the loop below then integrates them in point order, as
+    // it does the responses it evaluates itself.
+    let mut pre: Vec<Option<Result<Response, crate::material::MaterialError>>> = if ngp > 1
+        && material.parallel_points(committed)
+    {
+        trial
+            .par_iter_mut()
+            .enumerate()
+            .map(|(q, tq)| {
+                let pd = element::eval_point(&model.etype, xs, model.rule.points[q], e.id, scale)
+                    .ok()?;
+                let gp = GaussPointId {
+                    element: k,
+                    element_id: e.id,
+                    point: q,
+                    index: k * ngp + q,
+                    x: pd.x,
+                };
+                let kin = kinematics(model, &pd, &ue[..nd], bbar.as_ref());
+                Some(material.evaluate(&gp, &kin, &committed[q], tq))
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     for q in 0..ngp {
         let pd = match element::eval_point(&model.etype, xs, model.rule.points[q], e.id, scale) {
             Ok(p) => p,
@@ -1821,8 +1847,14 @@ fn element_kernel<M: Material>(
             index: k * ngp + q,
             x: pd.x,
         };
-        let kin = kinematics(model, &pd, &ue[..nd], bbar.as_ref());
-        let r: Response = match material.evaluate(&gp, &kin, &committed[q], &mut trial[q]) {
+        let evaluated = match pre.get_mut(q).and_then(Option::take) {
+            Some(r) => r,
+            None => {
+                let kin = kinematics(model, &pd, &ue[..nd], bbar.as_ref());
+                material.evaluate(&gp, &kin, &committed[q], &mut trial[q])
+            }
+        };
+        let r: Response = match evaluated {
             Ok(r) => r,
             Err(m) => {
                 out.error = Some(GaussFailure { gp, message: m.0 });

@@ -311,13 +311,6 @@ impl RveMaterial {
         })
         .map_err(|e| {
             self.counters.failures.fetch_add(1, Ordering::Relaxed);
-            if std::env::var("FEDEM_DEBUG_DUMP").is_ok() {
-                let txt = format!(
-                    "{:?}\n{:?}\n{:?}\n{:?}\n",
-                    g, committed.config.q, committed.config.broken, committed.config.g
-                );
-                std::fs::write(format!("/tmp/rve_fail_{}.txt", gp.index), txt).ok();
-            }
             MaterialError(format!("RVE (seed {}): {e}", real.seed))
         })?;
         if resp.linear {
@@ -539,6 +532,17 @@ impl Material for RveMaterial {
     fn symmetric_tangent(&self) -> bool {
         // Contacts (finite-difference tangents, volume adjustment) make it non-symmetric.
         self.spec.contact_stiffness.is_none()
+    }
+
+    /// An RVE with a broken bond is a Newton solve (with bond events), against a matrix
+    /// product for an intact one in the linear regime: an element with two or more of them
+    /// is split into one task per point (the split costs more than it saves for cheap points).
+    fn parallel_points(&self, committed: &[RveState]) -> bool {
+        committed
+            .iter()
+            .filter(|s| s.config.broken.iter().any(|b| *b))
+            .count()
+            >= 2
     }
 
     fn history_names(&self) -> Vec<&'static str> {

@@ -276,6 +276,16 @@ pub trait Material: Send + Sync {
         false
     }
 
+    /// Whether the points of one element, with the `committed` histories, are costly enough
+    /// to evaluate in parallel rather than in turn (discrete RVEs solved at the points). The
+    /// assembly is parallel over elements either way; this splits an element with several
+    /// expensive points (the damaged RVEs of a localizing band) into one task per point, so
+    /// that no thread works through an element's points in sequence while the other waits.
+    /// The result is the same bit for bit.
+    fn parallel_points(&self, _committed: &[Self::State]) -> bool {
+        false
+    }
+
     /// Names of the history scalars written to the Gauss-point output.
     fn history_names(&self) -> Vec<&'static str> {
         Vec::new()
