@@ -1797,6 +1797,13 @@ fn element_kernel<M: Material>(
     // The mixed constraint terms are added to the full element matrix point by point.
     let symmetric =
         with_k && material.symmetric_tangent() && bbar.as_ref().is_none_or(|b| b.mixed.is_none());
+    let gp_at = |q: usize, x: [f64; 2]| GaussPointId {
+        element: k,
+        element_id: e.id,
+        point: q,
+        index: k * ngp + q,
+        x,
+    };
     // Expensive materials: every point's response first, one task per point
     // (`Material::parallel_points`); the loop below then integrates them in point order, as
     // it does the responses it evaluates itself.
@@ -1809,13 +1816,7 @@ fn element_kernel<M: Material>(
             .map(|(q, tq)| {
                 let pd = element::eval_point(&model.etype, xs, model.rule.points[q], e.id, scale)
                     .ok()?;
-                let gp = GaussPointId {
-                    element: k,
-                    element_id: e.id,
-                    point: q,
-                    index: k * ngp + q,
-                    x: pd.x,
-                };
+                let gp = gp_at(q, pd.x);
                 let kin = kinematics(model, &pd, &ue[..nd], bbar.as_ref());
                 Some(material.evaluate(&gp, &kin, &committed[q], tq))
             })
@@ -1828,25 +1829,13 @@ fn element_kernel<M: Material>(
             Ok(p) => p,
             Err(err) => {
                 out.error = Some(GaussFailure {
-                    gp: GaussPointId {
-                        element: k,
-                        element_id: e.id,
-                        point: q,
-                        index: k * ngp + q,
-                        x: [0.0; 2],
-                    },
+                    gp: gp_at(q, [0.0; 2]),
                     message: err.to_string(),
                 });
                 return;
             }
         };
-        let gp = GaussPointId {
-            element: k,
-            element_id: e.id,
-            point: q,
-            index: k * ngp + q,
-            x: pd.x,
-        };
+        let gp = gp_at(q, pd.x);
         let evaluated = match pre.get_mut(q).and_then(Option::take) {
             Some(r) => r,
             None => {
