@@ -6,11 +6,10 @@
 mod cli_common;
 
 use cli_common::tmp;
-use std::path::PathBuf;
 use std::process::Command;
 
 /// `fedem run [args] --out DIR` → (exit code, stderr, summary.json or Null, DIR).
-fn run(name: &str, args: &[&str]) -> (i32, String, serde_json::Value, PathBuf) {
+fn run(name: &str, args: &[&str]) -> (i32, String, serde_json::Value, cli_common::TempOut) {
     let out = tmp(name);
     let o = Command::new(env!("CARGO_BIN_EXE_fedem"))
         .env("FEDEM_PROGRESS", "0")

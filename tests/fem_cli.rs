@@ -6,7 +6,7 @@ mod cli_common;
 use cli_common::{fedem, scene, tmp};
 use std::path::{Path, PathBuf};
 
-fn run(args: &[&str]) -> (i32, String, serde_json::Value, PathBuf) {
+fn run(args: &[&str]) -> (i32, String, serde_json::Value, cli_common::TempOut) {
     // A short, unique folder name per argument list.
     let key = args.join("_");
     let mut h: u64 = 0xcbf29ce484222325;
@@ -233,13 +233,14 @@ fn a_gmsh_mesh_named_in_the_scene_is_used() {
     assert!((scf / 2.554820 - 1.0).abs() < 0.03, "{scf}");
 }
 
-/// Writes a scene file into a fresh temporary folder.
-fn scene_file(name: &str, text: &str) -> PathBuf {
+/// Writes a scene file into a fresh temporary folder: the folder (removed when dropped, so
+/// the caller keeps it while the file is used) and the file.
+fn scene_file(name: &str, text: &str) -> (cli_common::TempOut, PathBuf) {
     let dir = tmp(&format!("scene-{name}"));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(format!("{name}.toml"));
     std::fs::write(&p, text).unwrap();
-    p
+    (dir, p)
 }
 
 /// The shear layer of problem S written with the generic lists (problem = "general") is the
@@ -292,7 +293,7 @@ value = 0.0
 
 #[test]
 fn generic_lists_reproduce_the_preset_layer() {
-    let s = scene_file("layer_lists", LAYER_LISTS);
+    let (_dir, s) = scene_file("layer_lists", LAYER_LISTS);
     let (code, err, sum, _) = run(&[s.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let rx = sum["results"]["reaction_x_top"].as_f64().unwrap();
@@ -364,7 +365,7 @@ components = [1.0, 0.0]
 "#,
         mesh.display()
     );
-    let s = scene_file("hole_lists", &text);
+    let (_dir, s) = scene_file("hole_lists", &text);
     let (code, err, sum, _) = run(&[s.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let (code, err, pre, _) = run(&[
@@ -391,7 +392,7 @@ components = [1.0, 0.0]
 /// response loses its reaction.
 #[test]
 fn bad_conditions_are_exit_2_naming_the_key() {
-    let s = scene_file("layer_lists_bad", LAYER_LISTS);
+    let (_dir, s) = scene_file("layer_lists_bad", LAYER_LISTS);
     let s = s.to_str().unwrap();
     let cases: [(&[&str], &[&str]); 6] = [
         (

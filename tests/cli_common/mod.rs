@@ -38,9 +38,42 @@ pub fn scene_arg(name: &str) -> String {
     scene(name).display().to_string()
 }
 
+/// An output folder that is removed when it goes out of scope, unless the thread is
+/// panicking: a failed test leaves its outputs for a look, a passing one leaves nothing in
+/// the temporary directory.
+pub struct TempOut(PathBuf);
+
+impl std::ops::Deref for TempOut {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for TempOut {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for TempOut {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for TempOut {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            std::fs::remove_dir_all(&self.0).ok();
+        }
+    }
+}
+
 /// A fresh, empty output folder of this test process, unique per call (a counter), so that
-/// tests running in parallel threads never share one; named after the test crate.
-pub fn tmp(name: &str) -> PathBuf {
+/// tests running in parallel threads never share one; named after the test crate; removed
+/// when the returned guard is dropped without a panic ([`TempOut`]).
+pub fn tmp(name: &str) -> TempOut {
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let d = std::env::temp_dir().join(format!(
@@ -49,7 +82,7 @@ pub fn tmp(name: &str) -> PathBuf {
         std::process::id()
     ));
     std::fs::remove_dir_all(&d).ok();
-    d
+    TempOut(d)
 }
 
 /// Runs `fedem dem SCENE --out OUT --set s…` (one `--set` per entry of `sets`) into a fresh
