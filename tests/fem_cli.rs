@@ -642,3 +642,30 @@ fn non_physical_values_name_their_key() {
         assert!((g / 1.32436 - 1.0).abs() < 2e-3, "{set}: {g}");
     }
 }
+
+/// A run into a folder an earlier run wrote leaves no stale summary.json next to its own
+/// scene.toml when it then fails: the earlier summary is removed as the run starts.
+#[test]
+fn a_failed_run_leaves_no_earlier_summary() {
+    let s = scene("shear_layer.toml");
+    let out = tmp("stale-summary");
+    let go = |sets: &[&str]| {
+        let mut c = fedem();
+        c.arg("run").arg(&s).arg("--out").arg(&out);
+        for x in sets {
+            c.arg("--set").arg(x);
+        }
+        c.output().unwrap().status.code()
+    };
+    assert_eq!(go(&[]), Some(0));
+    assert!(out.join("summary.json").exists());
+    // Refused once the scene is written (the mesh file is checked after scene.toml).
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references/meshes/hole_t6_n6.msh");
+    let file = format!("mesh.file=\"{}\"", mesh.display());
+    assert_eq!(go(&[&file, "mesh.element=\"T6/T3\""]), Some(2));
+    assert!(out.join("scene.toml").exists());
+    assert!(
+        !out.join("summary.json").exists(),
+        "stale summary.json left"
+    );
+}

@@ -448,3 +448,36 @@ fn compare_refuses_an_all_zero_reference() {
     assert!(!dir.join("out/summary.json").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A reference holding a number whose square overflows (u = 1e308) is refused when it is
+/// read, exit 2 naming the file and the entry; it used to print `inf` in the table and end
+/// with exit 3 "u_l2_abs is inf".
+#[test]
+fn compare_refuses_an_overflowing_reference() {
+    let dir = std::env::temp_dir().join(format!("fedem-compare-huge-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut r: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("tests/references/layer_Q9-Q4.json")).unwrap(),
+    )
+    .unwrap();
+    r["u"][5][1] = serde_json::json!(1e308);
+    let huge = dir.join("layer_huge.json");
+    std::fs::write(&huge, r.to_string()).unwrap();
+    let o = fedem_compare(&[
+        "tests/references/shear_layer.toml",
+        "--mesh",
+        "tests/references/meshes/layer_q9_ny40.msh",
+        "--reference",
+        huge.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("layer_huge.json") && err.contains("key `u[5][1]`"),
+        "{err}"
+    );
+    assert!(o.stdout.is_empty(), "no table for a refused reference");
+    std::fs::remove_dir_all(&dir).ok();
+}

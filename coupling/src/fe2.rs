@@ -552,7 +552,7 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
     let sc = &loaded.scene;
     let name = loaded.name.clone();
     let threads = sc.run.effective_threads();
-    let out = OutDir::create(&args.out_dir(&loaded.stem))?;
+    let out = OutDir::create_for_run(&args.out_dir(&loaded.stem))?;
     std::fs::write(out.file("scene.toml"), &loaded.effective_toml)
         .map_err(|e| FedemError::io(out.file("scene.toml"), e))?;
     let Setup {
@@ -781,7 +781,10 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                 ("broken_bonds", broken as f64),
                 ("dr_fallbacks", fallbacks as f64),
             ] {
-                summary.results.insert(key.into(), finite_json(v, key)?);
+                match finite_json(v, &format!("results.{key}")) {
+                    Ok(v) => summary.results.insert(key.into(), v),
+                    Err(e) => return Err(summary.fail(&out, start, e)),
+                };
             }
             // No band to measure (no damage, or at fewer than two points: a coarse mesh):
             // null, not a number.
@@ -793,16 +796,22 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                     band.map(|b| 90.0 - b.angle_deg.abs()),
                 ),
             ] {
-                let v = v.map(|v| finite_json(v, key)).transpose()?;
-                summary
-                    .results
-                    .insert(key.into(), v.unwrap_or(serde_json::Value::Null));
+                let v = match v.map(|v| finite_json(v, &format!("results.{key}"))) {
+                    Some(Err(e)) => return Err(summary.fail(&out, start, e)),
+                    Some(Ok(v)) => v,
+                    None => serde_json::Value::Null,
+                };
+                summary.results.insert(key.into(), v);
             }
             summary.curve = curve.clone();
             summary.stopped_by = match end {
                 PathEnd::Completed => StoppedBy::Completed,
                 PathEnd::MaxSteps => StoppedBy::MaxSteps,
             };
+            // A non-finite curve point is a failure: `write` records it, and nothing is plotted.
+            if curve.x.iter().chain(&curve.y).any(|x| !x.is_finite()) {
+                summary.write(&out)?;
+            }
             plot_curve(
                 &curve,
                 &out.file("load_curve.png"),
@@ -830,11 +839,9 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             let e = fem_err(&name, e);
             if let FedemError::Numerical { .. } = &e {
                 summary.curve = curve.clone();
-                summary.stopped_by = StoppedBy::Failure(e.to_string());
-                summary.wall_s = start.elapsed().as_secs_f64();
                 mesh_series.write_pvd(&dir.join("fe2.pvd")).ok();
                 gauss_series.write_pvd(&dir.join("gauss.pvd")).ok();
-                summary.write(&out)?;
+                return Err(summary.fail(&out, start, e));
             }
             Err(e)
         }

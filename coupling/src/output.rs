@@ -99,9 +99,38 @@ impl Summary {
         }
     }
 
-    /// Writes `dir/summary.json`, refusing NaN or infinite numbers anywhere in it (a NaN in the
-    /// output is a numerical failure, never a result).
+    /// Writes `dir/summary.json`. A NaN or infinite number in the output is a numerical
+    /// failure, never a result: the maps hold only what [`finite_json`] let through, and a
+    /// non-finite point of the curve (which serde_json would silently write as `null`) makes
+    /// this write the summary as a failure instead (`stopped_by = "failure: curve.y[k] is
+    /// NaN …"` unless the run has failed already, the curve kept up to the last finite
+    /// point) and return that error.
     pub fn write(&self, dir: &OutDir) -> Result<PathBuf> {
+        let c = &self.curve;
+        let bad = (c.x.iter().map(|x| ("x", x)))
+            .enumerate()
+            .chain(c.y.iter().map(|y| ("y", y)).enumerate())
+            .filter(|(_, (_, v))| !v.is_finite())
+            .min_by_key(|(k, _)| *k);
+        if let Some((k, (axis, v))) = bad {
+            let e = FedemError::numerical(
+                format!(
+                    "curve.{axis}[{k}] ({}) is {v}",
+                    if axis == "x" { &c.x_label } else { &c.y_label }
+                ),
+                "summary.json curve",
+                format!("point {k} of the response curve"),
+            );
+            let mut failed = self.clone();
+            failed.curve.x.truncate(k);
+            failed.curve.y.truncate(k);
+            // A run that failed already keeps its own failure (the curve is cut all the same).
+            if !matches!(failed.stopped_by, StoppedBy::Failure(_)) {
+                failed.stopped_by = StoppedBy::Failure(e.to_string());
+            }
+            failed.write(dir)?;
+            return Err(e);
+        }
         let value = serde_json::to_value(self).map_err(|e| {
             FedemError::numerical(
                 format!("summary not serializable: {e}"),
@@ -113,6 +142,20 @@ impl Summary {
         let text = serde_json::to_string_pretty(&value).expect("a Value always serializes");
         std::fs::write(&path, text).map_err(|e| FedemError::io(&path, e))?;
         Ok(path)
+    }
+
+    /// Ends the run as a failure: records `e` in `stopped_by` ("failure: …"), takes the wall
+    /// time from `start`, writes the summary and returns `e` to propagate (or the I/O error
+    /// of the write). For a failure found while the results are being written, so that the
+    /// folder holds this run's failure, not an earlier run's summary.
+    pub fn fail(&mut self, dir: &OutDir, start: Instant, e: FedemError) -> FedemError {
+        self.stopped_by = StoppedBy::Failure(e.to_string());
+        self.wall_s = start.elapsed().as_secs_f64();
+        match self.write(dir) {
+            Ok(_) => e,
+            Err(FedemError::Numerical { .. }) => e,
+            Err(io) => io,
+        }
     }
 }
 
@@ -136,6 +179,19 @@ impl OutDir {
         Ok(OutDir {
             root: dir.to_path_buf(),
         })
+    }
+
+    /// Creates `dir` for a new run and removes the `summary.json` an earlier run left in it:
+    /// until this run writes its own, the folder shows no summary next to the new
+    /// `scene.toml` (a run that then fails on input leaves none; a numerical failure writes
+    /// its own with `stopped_by = "failure: …"`).
+    pub fn create_for_run(dir: &Path) -> Result<Self> {
+        let out = OutDir::create(dir)?;
+        let stale = out.file("summary.json");
+        match std::fs::remove_file(&stale) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(FedemError::io(&stale, e)),
+            _ => Ok(out),
+        }
     }
 
     /// The folder itself.
@@ -176,4 +232,67 @@ pub fn progress(len: u64, what: &str) -> indicatif::ProgressBar {
     );
     pb.set_prefix(what.to_string());
     pb
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary() -> Summary {
+        let loaded = Loaded {
+            scene: (),
+            name: "test.toml".into(),
+            stem: "test".into(),
+            sha256: "0".into(),
+            effective_toml: String::new(),
+        };
+        Summary::new("run", &loaded, 1, 1, Instant::now())
+    }
+
+    fn read(dir: &OutDir) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.file("summary.json")).unwrap()).unwrap()
+    }
+
+    /// A new run's folder loses the summary an earlier run left; a NaN in the curve is
+    /// written as a failure naming the point (not as `null`), and `fail` records the error.
+    #[test]
+    fn stale_summaries_go_and_failures_are_written() {
+        let dir = std::env::temp_dir().join(format!("fedem-output-test-{}", std::process::id()));
+        let out = OutDir::create(&dir).unwrap();
+        summary().write(&out).unwrap();
+        let out = OutDir::create_for_run(&dir).unwrap();
+        assert!(!out.file("summary.json").exists());
+
+        let mut s = summary();
+        s.curve = Curve {
+            x_label: "λ".into(),
+            y_label: "force".into(),
+            x: vec![0.0, 0.5, 1.0],
+            y: vec![0.0, 2.0, f64::NAN],
+        };
+        let e = s.write(&out).unwrap_err();
+        assert_eq!(e.exit_code(), 3);
+        let j = read(&out);
+        let stopped = j["stopped_by"].as_str().unwrap();
+        assert!(
+            stopped.starts_with("failure: ") && stopped.contains("curve.y[2]"),
+            "{stopped}"
+        );
+        assert_eq!(j["curve"]["y"].as_array().unwrap().len(), 2);
+
+        let mut s = summary();
+        let e = s.fail(
+            &out,
+            Instant::now(),
+            finite_json(f64::NAN, "scf").unwrap_err(),
+        );
+        assert!(e.to_string().contains("scf is NaN"), "{e}");
+        assert!(
+            read(&out)["stopped_by"]
+                .as_str()
+                .unwrap()
+                .contains("scf is NaN")
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -50,6 +50,10 @@ pub struct ReferenceMaterial {
     pub l_b: f64,
 }
 
+/// The largest magnitude a number of a reference may have: its square (the norms) stays far
+/// from overflow, and no field or scalar of the reference problems comes near it.
+pub const MAX_REFERENCE_VALUE: f64 = 1e100;
+
 /// A reference solution: the JSON of FE_PROBLEMS.md ("Reference JSON").
 #[derive(Debug, Clone, Deserialize)]
 pub struct Reference {
@@ -117,16 +121,52 @@ impl Reference {
                 ));
             }
         }
-        let finite = r
-            .nodes
-            .iter()
-            .chain(&r.u)
-            .all(|p| p[0].is_finite() && p[1].is_finite())
-            && r.phi.iter().flatten().all(|x| x.is_finite());
-        if !finite {
-            return Err(bad("the reference holds non-finite values".into()));
+        if let Some((key, x)) = r.first_unbounded() {
+            return Err(FedemError::input(
+                &name,
+                Some(&key),
+                format!(
+                    "is {x}: every number of a reference must be finite with |x| < {MAX_REFERENCE_VALUE:e} (the norms square and integrate them; no solution of these problems comes near)"
+                ),
+            ));
         }
         Ok(r)
+    }
+
+    /// The first number (key and value) of the reference that is not finite or exceeds
+    /// [`MAX_REFERENCE_VALUE`] in magnitude.
+    fn first_unbounded(&self) -> Option<(String, f64)> {
+        let bad = |x: f64| !(x.is_finite() && x.abs() < MAX_REFERENCE_VALUE);
+        let pairs = |name: &'static str, v: &[[f64; 2]]| {
+            v.iter()
+                .enumerate()
+                .flat_map(move |(k, p)| (0..2).map(move |i| (format!("{name}[{k}][{i}]"), p[i])))
+                .collect::<Vec<_>>()
+        };
+        let m = &self.material;
+        let mut all = pairs("nodes", &self.nodes);
+        all.extend(pairs("u", &self.u));
+        all.extend(
+            self.phi
+                .iter()
+                .flatten()
+                .enumerate()
+                .map(|(k, &x)| (format!("phi[{k}]"), x)),
+        );
+        all.extend([
+            ("material.E".to_string(), m.e),
+            ("material.nu".to_string(), m.nu),
+            ("material.N".to_string(), m.n),
+            ("material.l_b".to_string(), m.l_b),
+        ]);
+        for (section, map) in [("load", &self.load), ("scalars", &self.scalars)] {
+            for (k, v) in map {
+                if let Some(x) = v.as_f64() {
+                    all.push((format!("{section}.{k}"), x));
+                }
+            }
+        }
+        all.into_iter().find(|(_, x)| bad(*x))
     }
 
     /// The reference's element as fedem's element type.
@@ -790,7 +830,7 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
     }
 
     // Outputs.
-    let out = OutDir::create(&scene_args.out_dir(&format!("compare_{}", loaded.stem)))?;
+    let out = OutDir::create_for_run(&scene_args.out_dir(&format!("compare_{}", loaded.stem)))?;
     let mut summary = Summary::new("compare", &loaded, sc.seed, threads, start);
     summary.command = if args.command_line.is_empty() {
         "compare".into()
@@ -799,32 +839,26 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
     };
     summary.counts.elements = Some(sol.elements as u64);
     summary.counts.dofs = Some(sol.dofs as u64);
-    let mut put = |key: String, x: Option<f64>| -> Result<()> {
-        let v = match x {
-            Some(x) => finite_json(x, &key)?,
+    let mut values: Vec<(String, Option<f64>)> = Vec::new();
+    for (what, n) in fields.norms() {
+        values.push((format!("{what}_abs"), Some(n.abs)));
+        values.push((format!("{what}_rel"), n.rel));
+    }
+    values.push(("worst_field_rel".into(), Some(fields.worst_rel())));
+    for d in &scalars {
+        values.push((d.name.clone(), Some(d.fedem)));
+        values.push((format!("{}_reference", d.name), Some(d.reference)));
+        values.push((format!("{}_rel_diff", d.name), d.rel));
+    }
+    // A non-finite value (fedem's solution blew up) fails the comparison: summary.json says
+    // so, naming the value.
+    for (key, x) in values {
+        let v = match x.map(|x| finite_json(x, &format!("results.{key}"))) {
+            Some(Ok(v)) => v,
+            Some(Err(e)) => return Err(summary.fail(&out, start, e)),
             None => serde_json::Value::Null,
         };
         summary.results.insert(key, v);
-        Ok(())
-    };
-    for (what, n) in [
-        ("u_l2", Some(fields.u_l2)),
-        ("u_h1", Some(fields.u_h1)),
-        ("u_max", Some(fields.u_max)),
-        ("phi_l2", fields.phi_l2),
-        ("phi_h1", fields.phi_h1),
-        ("phi_max", fields.phi_max),
-    ] {
-        if let Some(n) = n {
-            put(format!("{what}_abs"), Some(n.abs))?;
-            put(format!("{what}_rel"), n.rel)?;
-        }
-    }
-    put("worst_field_rel".into(), Some(fields.worst_rel()))?;
-    for d in &scalars {
-        put(d.name.clone(), Some(d.fedem))?;
-        put(format!("{}_reference", d.name), Some(d.reference))?;
-        put(format!("{}_rel_diff", d.name), d.rel)?;
     }
     summary.extra.insert(
         "reference".into(),
@@ -838,10 +872,10 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
             "timing": reference.timing,
         }),
     );
-    summary.extra.insert(
-        "fedem_solve_s".into(),
-        finite_json(sol.solve_s, "fedem_solve_s")?,
-    );
+    match finite_json(sol.solve_s, "fedem_solve_s") {
+        Ok(v) => summary.extra.insert("fedem_solve_s".into(), v),
+        Err(e) => return Err(summary.fail(&out, start, e)),
+    };
     summary.extra.insert("element".into(), json!(etype.name()));
     summary.wall_s = start.elapsed().as_secs_f64();
 

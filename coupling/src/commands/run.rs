@@ -400,7 +400,7 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
     let calibration = resolve_calibrated(&mut loaded.scene, src.path.as_deref(), &loaded.name)?;
     let sc = &loaded.scene;
     let threads = sc.run.effective_threads();
-    let out = OutDir::create(&args.out_dir(&loaded.stem))?;
+    let out = OutDir::create_for_run(&args.out_dir(&loaded.stem))?;
     std::fs::write(out.file("scene.toml"), &loaded.effective_toml)
         .map_err(|e| FedemError::io(out.file("scene.toml"), e))?;
     let name = loaded.name.clone();
@@ -460,8 +460,9 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             summary.counts.dofs = Some(o.dofs as u64);
             summary.counts.gauss_points = Some(o.gauss_points as u64);
             for (key, v) in &o.results {
-                let val = match v {
-                    Some(x) => finite_json(*x, key)?,
+                let val = match v.map(|x| finite_json(x, &format!("results.{key}"))) {
+                    Some(Ok(x)) => x,
+                    Some(Err(e)) => return Err(summary.fail(&out, start, e)),
                     None => Value::Null,
                 };
                 summary.results.insert(key.clone(), val);
@@ -485,6 +486,10 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             };
             summary.wall_s = start.elapsed().as_secs_f64();
             vtk.finish()?;
+            // A non-finite curve point is a failure: `write` records it, and nothing is plotted.
+            if o.curve.x.iter().chain(&o.curve.y).any(|x| !x.is_finite()) {
+                summary.write(&out)?;
+            }
             plot_curve(&o.curve, &out.file("load_curve.png"))?;
             summary.write(&out)?;
             eprintln!(
@@ -505,10 +510,8 @@ fn run_fem(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         }
         Err(e) => {
             if let FedemError::Numerical { .. } = &e {
-                summary.stopped_by = StoppedBy::Failure(e.to_string());
-                summary.wall_s = start.elapsed().as_secs_f64();
                 vtk.finish().ok();
-                summary.write(&out)?;
+                return Err(summary.fail(&out, start, e));
             }
             Err(e)
         }
