@@ -295,3 +295,57 @@ fn spacing_outside_the_physical_range_is_exit_2() {
     );
     std::fs::remove_dir_all(&out).ok();
 }
+
+/// Kinematics beyond a strain of order one (|H_ij|, |φ̄|, |κ_j| R, |G_ijk| R with R the RVE's
+/// radius) are exit 2 naming the argument: --H 1e150 gave T ≈ 1e134 with exit 0, --H 1e300
+/// a JSON with "p": null on every event; a breaking strain of 1e-300 (events "p": null) is
+/// exit 2 naming rve.beam.eps_max. A probe at the bound runs and every event number is a
+/// finite number.
+#[test]
+fn kinematics_beyond_a_strain_of_order_one_are_exit_2() {
+    let beam = scene("rve_beam.toml");
+    for (args, key) in [
+        (vec!["--H", "1e150,0,0,0"], "--H"),
+        (vec!["--H", "1e300,0,0,0"], "--H"),
+        (vec!["--H", "0,0,0,0", "--phi", "2"], "--phi"),
+        // RVE_7 of spacing 1: R = 4 cm, |κ| R = 1.2.
+        (vec!["--H", "0,0,0,0", "--kappa", "0,0.3"], "--kappa"),
+    ] {
+        let mut a = vec!["rve", &beam, "--json"];
+        a.extend(args);
+        exit2(&a, &[key, "a strain of order one"]);
+    }
+    exit2(
+        &[
+            "rve",
+            &beam,
+            "--set",
+            "rve.order=\"gradient\"",
+            "--H",
+            "0,0,0,0",
+            "--G",
+            "0,0.3,0,0,0,0",
+        ],
+        &["--G", "a strain of order one"],
+    );
+    exit2(
+        &[
+            "rve",
+            &beam,
+            "--H",
+            "0.001,0,0,0",
+            "--json",
+            "--set",
+            "rve.beam.eps_max=1e-300",
+        ],
+        &["rve.beam.eps_max"],
+    );
+    let j = json(&fedem(&["rve", &beam, "--H", "0.2,0,0,0", "--json"]));
+    let events = j["events"].as_array().unwrap();
+    assert!(!events.is_empty(), "a 20 % stretch breaks bonds");
+    for e in events {
+        for k in ["p", "eps", "theta"] {
+            assert!(e[k].is_f64(), "event {k} is {}", e[k]);
+        }
+    }
+}

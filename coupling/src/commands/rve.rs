@@ -40,8 +40,18 @@ const GRADIENT_NAMES: [&str; 10] = [
     "H11", "H12", "H21", "H22", "G111", "G112", "G122", "G211", "G212", "G222",
 ];
 
+/// The largest strain measure a probe may impose (see [`coordinates`]).
+pub const MAX_PROBE_STRAIN: f64 = 1.0;
+
 /// The generalized coordinates of the probe, or the input rule the arguments break.
-pub fn coordinates(args: &RveArgs, order: Order) -> Result<[f64; 10]> {
+///
+/// Every measure of strain the kinematics impose on the RVE of radius R (the circle of
+/// RVE_k, R = (k + 1)/2 · spacing, sect. 8.4.1) must stay below a strain of order one,
+/// [`MAX_PROBE_STRAIN`]: |H_ij|, |φ̄|, |κ_j| R (the relative rotation across the RVE) and
+/// |G_ijk| R (the strain G·X that u = ½ G:(X ⊗ X) adds at the boundary). Beyond it the
+/// beams' small-strain (or co-rotational, moderate-rotation) kinematics mean nothing, and
+/// huge values only overflow the stresses (H = 1e150 gave T ≈ 1e134, exit 0).
+pub fn coordinates(args: &RveArgs, order: Order, radius: f64) -> Result<[f64; 10]> {
     let bad = |key: &str, rule: String| FedemError::input("<command line>", Some(key), rule);
     for (k, x) in args.h.iter().enumerate() {
         if !x.is_finite() {
@@ -56,6 +66,30 @@ pub fn coordinates(args: &RveArgs, order: Order) -> Result<[f64; 10]> {
     }
     if args.kappa.iter().any(|x| !x.is_finite()) {
         return Err(bad("--kappa", "every component must be finite".into()));
+    }
+    let limit = MAX_PROBE_STRAIN;
+    let strain = |key: &str, what: &str, scale: f64, v: &[f64]| -> Result<()> {
+        match v.iter().position(|x| (x * scale).abs() > limit) {
+            Some(k) => Err(bad(
+                key,
+                format!(
+                    "component {} is {}: {what} must be ≤ {limit} (a strain of order one; R = {} cm is the RVE's radius)",
+                    k + 1,
+                    crate::scene::validate::num(v[k]),
+                    crate::scene::validate::num(radius)
+                ),
+            )),
+            None => Ok(()),
+        }
+    };
+    strain("--H", "|H_ij|", 1.0, &args.h)?;
+    strain("--phi", "|φ̄| (rad)", 1.0, &[args.phi])?;
+    strain("--kappa", "|κ_j| R", radius, &args.kappa)?;
+    if let Some(gg) = &args.g
+        && order == Order::Gradient
+        && gg.iter().all(|x| x.is_finite())
+    {
+        strain("--G", "|G_ijk| R", radius, gg)?;
     }
     let mut g = [0.0; 10];
     g[..4].copy_from_slice(&args.h);
@@ -100,7 +134,11 @@ pub fn rve(args: &RveArgs) -> Result<()> {
     let loaded: Loaded<RveScene> = scene::load(&src, "rve")?;
     let sc = &loaded.scene;
     let spec = sc.rve.spec();
-    let g = coordinates(args, spec.order)?;
+    let g = coordinates(
+        args,
+        spec.order,
+        0.5 * (f64::from(spec.size) + 1.0) * spec.spacing,
+    )?;
     let threads = sc.run.effective_threads();
     let real = realization(&spec, sc.seed, &loaded.name)?;
     let from = Configuration::virgin(&real);
@@ -181,15 +219,21 @@ pub fn rve(args: &RveArgs) -> Result<()> {
         num(resp.fluctuation_norm, "fluctuation_norm")?,
     );
     out.insert("broken_bonds".into(), json!(resp.broken_total));
-    out.insert(
-        "events".into(),
-        Value::Array(
-            resp.events
-                .iter()
-                .map(|e| json!({"bond": e.bond, "p": e.p, "eps": e.eps, "theta": e.theta}))
-                .collect(),
-        ),
-    );
+    // Through the finite check like every other number (`json!` writes NaN/∞ as null).
+    let events: Result<Vec<Value>> = resp
+        .events
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            Ok(json!({
+                "bond": e.bond,
+                "p": num(e.p, &format!("events[{k}].p"))?,
+                "eps": num(e.eps, &format!("events[{k}].eps"))?,
+                "theta": num(e.theta, &format!("events[{k}].theta"))?,
+            }))
+        })
+        .collect();
+    out.insert("events".into(), Value::Array(events?));
     out.insert("contacts".into(), json!(resp.contacts));
     out.insert("particles".into(), json!(real.len()));
     out.insert("bonds".into(), json!(real.model.bonds().len()));

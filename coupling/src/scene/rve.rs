@@ -322,8 +322,22 @@ impl RveSection {
                     format!("must lie in (−1, 0.5) (got {})", b.nu),
                 );
                 v.positive("rve.beam.shear_correction", b.shear_correction);
-                v.positive("rve.beam.eps_max", b.eps_max);
-                v.positive("rve.beam.phi_max_deg", b.phi_max_deg);
+                v.check(
+                    b.eps_max.is_finite() && (1e-8..=1.0).contains(&b.eps_max),
+                    "rve.beam.eps_max",
+                    format!(
+                        "must lie in [1e-8, 1] (got {}): a breaking strain from far below the most brittle solid's (1e-4) to 100 %; beyond it the breaking measure ε/ε_max of (4.3) overflows",
+                        super::validate::num(b.eps_max)
+                    ),
+                );
+                v.check(
+                    b.phi_max_deg.is_finite() && b.phi_max_deg >= 1e-6 && b.phi_max_deg <= 180.0,
+                    "rve.beam.phi_max_deg",
+                    format!(
+                        "must lie in [1e-6, 180] degrees (got {}): the breaking rotation of (4.3)",
+                        super::validate::num(b.phi_max_deg)
+                    ),
+                );
                 v.check(
                     ["never", "bending", "full"].contains(&b.compression.as_str()),
                     "rve.beam.compression",
