@@ -336,3 +336,19 @@ fn bad_input_exits_2_naming_the_key() {
         );
     }
 }
+
+/// A snapshot point outside the specimen is exit 2 naming `output.snapshots` (it used to be
+/// mapped silently to the nearest Gauss point).
+#[test]
+fn a_snapshot_outside_the_specimen_is_exit_2() {
+    let (code, err, sum, _) = run(
+        "snapshot-outside",
+        &["--set", "output.snapshots=[[100.0, 100.0]]"],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("key `output.snapshots`") && err.contains("outside the specimen"),
+        "{err}"
+    );
+    assert!(sum.is_null());
+}

@@ -404,12 +404,27 @@ impl Validate for Fe2Scene {
             "output.snapshot_every",
             "must be ≥ 1",
         );
-        for p in &self.output.snapshots {
+        let (w, h) = (self.geometry.width, self.geometry.height);
+        // The specimen is [0, w] × [0, h]; a point on its outline is inside (round-off of a
+        // typed coordinate: 1e-9 of the size).
+        let tol = 1e-9 * w.max(h);
+        for (k, p) in self.output.snapshots.iter().enumerate() {
+            let finite = p[0].is_finite() && p[1].is_finite();
             v.check(
-                p[0].is_finite() && p[1].is_finite(),
+                finite,
                 "output.snapshots",
-                "every point must be finite",
+                format!("point {k} must be finite (got [{}, {}])", p[0], p[1]),
             );
+            if finite && w.is_finite() && h.is_finite() {
+                v.check(
+                    p[0] >= -tol && p[0] <= w + tol && p[1] >= -tol && p[1] <= h + tol,
+                    "output.snapshots",
+                    format!(
+                        "point {k} [{}, {}] lies outside the specimen [0, {w}] × [0, {h}] (cm): a snapshot is the RVE of the Gauss point nearest a point of the specimen",
+                        p[0], p[1]
+                    ),
+                );
+            }
         }
     }
 }
@@ -459,5 +474,19 @@ mod tests {
             "rve.realization=\"per_point\"",
         ])
         .unwrap();
+    }
+
+    /// A snapshot point outside the 4 × 8 specimen is refused (it used to map silently to
+    /// the nearest Gauss point); the specimen's corners are inside.
+    #[test]
+    fn snapshots_outside_the_specimen_are_refused() {
+        let e = load_default(&["output.snapshots=[[100.0, 100.0]]"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("output.snapshots") && e.contains("outside the specimen [0, 4] × [0, 8]"),
+            "{e}"
+        );
+        load_default(&["output.snapshots=[[4.0, 8.0], [0.0, 0.0]]"]).unwrap();
     }
 }
