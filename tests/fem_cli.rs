@@ -669,3 +669,27 @@ fn a_failed_run_leaves_no_earlier_summary() {
         "stale summary.json left"
     );
 }
+
+/// model = "calibrated" takes its constants from the file: a given E (even NaN, which the
+/// old "not given" sentinel let through silently) is refused naming `material.E`.
+#[test]
+fn a_calibrated_material_refuses_given_constants_by_key() {
+    let (_dir, s) = scene_file(
+        "calibrated_e",
+        &LAYER_LISTS.replace(
+            "model = \"micropolar\"\nE = 2600.0\nnu = 0.3\nN = 0.5\nl_b = 1.0",
+            "model = \"calibrated\"\ncalibration = \"calibration.json\"",
+        ),
+    );
+    for (set, key) in [
+        ("material.E=nan", "material.E"),
+        ("material.N=0.5", "material.N"),
+    ] {
+        let (code, err, _, _) = run(&[s.to_str().unwrap(), "--set", set]);
+        assert_eq!(code, 2, "{set}: {err}");
+        assert!(
+            err.contains(&format!("key `{key}`: model = \"calibrated\" takes")),
+            "{set}: {err}"
+        );
+    }
+}

@@ -463,11 +463,18 @@ impl Validate for FemScene {
                 "material.calibration",
                 "model = \"calibrated\" needs calibration = \"path/to/calibration.json\" (written by `fedem calibrate`)",
             );
-            v.check(
-                m.e.is_none() && m.nu.is_none() && m.n == 0.0 && m.l_b == 0.0,
-                "material.model",
-                "model = \"calibrated\" takes λ, μ, μ_c, D from the calibration file: do not give E, nu, N or l_b",
-            );
+            for (key, given) in [
+                ("material.E", m.e.is_some()),
+                ("material.nu", m.nu.is_some()),
+                ("material.N", m.n != 0.0),
+                ("material.l_b", m.l_b != 0.0),
+            ] {
+                v.check(
+                    !given,
+                    key,
+                    "model = \"calibrated\" takes λ, μ, μ_c, D from the calibration file: do not give E, nu, N or l_b",
+                );
+            }
         } else {
             v.check(
                 m.calibration.is_none(),
