@@ -292,8 +292,42 @@ impl Validate for Fe2Scene {
             "problem",
             format!("must be \"biaxial\" (got \"{}\")", self.problem),
         );
-        v.positive("geometry.width", self.geometry.width);
-        v.positive("geometry.height", self.geometry.height);
+        let (lo, hi) = super::fem::LENGTH_RANGE;
+        let num = super::validate::num;
+        for (k, x) in [
+            ("geometry.width", self.geometry.width),
+            ("geometry.height", self.geometry.height),
+        ] {
+            v.check(
+                x.is_finite() && (lo..=hi).contains(&x),
+                k,
+                format!(
+                    "must lie in [{lo:e}, {hi:e}] cm (got {}): a specimen from 10 nm to 10 km in fedem's units (kN, cm); beyond it element Jacobians (length²) under- or overflow",
+                    num(x)
+                ),
+            );
+        }
+        let (w, h) = (self.geometry.width, self.geometry.height);
+        if w > 0.0 && h > 0.0 && w.is_finite() && h.is_finite() {
+            v.check(
+                (1e-4..=1e4).contains(&(w / h)),
+                "geometry.width",
+                format!(
+                    "must lie within 10⁴ of the height (got w / h = {})",
+                    num(w / h)
+                ),
+            );
+            let u = self.loading.top_displacement;
+            v.check(
+                u.is_nan() || u <= h,
+                "loading.top_displacement",
+                format!(
+                    "{} exceeds the height {} cm: a strain beyond 1, outside the RVEs' and the macro element's small-strain kinematics",
+                    num(u),
+                    num(h)
+                ),
+            );
+        }
         let gradient = self.rve.order == "gradient";
         match macro_fem::element::ElementType::parse(&self.mesh.element) {
             None => v.fail(
@@ -420,8 +454,11 @@ impl Validate for Fe2Scene {
                     p[0] >= -tol && p[0] <= w + tol && p[1] >= -tol && p[1] <= h + tol,
                     "output.snapshots",
                     format!(
-                        "point {k} [{}, {}] lies outside the specimen [0, {w}] × [0, {h}] (cm): a snapshot is the RVE of the Gauss point nearest a point of the specimen",
-                        p[0], p[1]
+                        "point {k} [{}, {}] lies outside the specimen [0, {}] × [0, {}] (cm): a snapshot is the RVE of the Gauss point nearest a point of the specimen",
+                        p[0],
+                        p[1],
+                        super::validate::num(w),
+                        super::validate::num(h)
                     ),
                 );
             }
@@ -474,6 +511,21 @@ mod tests {
             "rve.realization=\"per_point\"",
         ])
         .unwrap();
+    }
+
+    /// Specimen lengths outside the physical range and a compression beyond the height are
+    /// refused naming the key (they ended as a degenerate element or an RVE failure).
+    #[test]
+    fn non_physical_fe2_geometry_names_the_key() {
+        for (set, key) in [
+            ("geometry.height=1e-300", "geometry.height"),
+            ("geometry.width=1e300", "geometry.width"),
+            ("geometry.width=1e-4", "geometry.width"),
+            ("loading.top_displacement=100", "loading.top_displacement"),
+        ] {
+            let e = load_default(&[set]).unwrap_err().to_string();
+            assert!(e.contains(&format!("key `{key}`")), "{set}: {e}");
+        }
     }
 
     /// A snapshot point outside the 4 × 8 specimen is refused (it used to map silently to
