@@ -292,8 +292,42 @@ impl Validate for Fe2Scene {
             "problem",
             format!("must be \"biaxial\" (got \"{}\")", self.problem),
         );
-        v.positive("geometry.width", self.geometry.width);
-        v.positive("geometry.height", self.geometry.height);
+        let (lo, hi) = super::fem::LENGTH_RANGE;
+        let num = super::validate::num;
+        for (k, x) in [
+            ("geometry.width", self.geometry.width),
+            ("geometry.height", self.geometry.height),
+        ] {
+            v.check(
+                x.is_finite() && (lo..=hi).contains(&x),
+                k,
+                format!(
+                    "must lie in [{lo:e}, {hi:e}] cm (got {}): a specimen from 10 nm to 10 km in fedem's units (kN, cm); beyond it element Jacobians (length²) under- or overflow",
+                    num(x)
+                ),
+            );
+        }
+        let (w, h) = (self.geometry.width, self.geometry.height);
+        if w > 0.0 && h > 0.0 && w.is_finite() && h.is_finite() {
+            v.check(
+                (1e-4..=1e4).contains(&(w / h)),
+                "geometry.width",
+                format!(
+                    "must lie within 10⁴ of the height (got w / h = {})",
+                    num(w / h)
+                ),
+            );
+            let u = self.loading.top_displacement;
+            v.check(
+                u.is_nan() || u <= h,
+                "loading.top_displacement",
+                format!(
+                    "{} exceeds the height {} cm: a strain beyond 1, outside the RVEs' and the macro element's small-strain kinematics",
+                    num(u),
+                    num(h)
+                ),
+            );
+        }
         let gradient = self.rve.order == "gradient";
         match macro_fem::element::ElementType::parse(&self.mesh.element) {
             None => v.fail(
@@ -404,12 +438,30 @@ impl Validate for Fe2Scene {
             "output.snapshot_every",
             "must be ≥ 1",
         );
-        for p in &self.output.snapshots {
+        let (w, h) = (self.geometry.width, self.geometry.height);
+        // The specimen is [0, w] × [0, h]; a point on its outline is inside (round-off of a
+        // typed coordinate: 1e-9 of the size).
+        let tol = 1e-9 * w.max(h);
+        for (k, p) in self.output.snapshots.iter().enumerate() {
+            let finite = p[0].is_finite() && p[1].is_finite();
             v.check(
-                p[0].is_finite() && p[1].is_finite(),
+                finite,
                 "output.snapshots",
-                "every point must be finite",
+                format!("point {k} must be finite (got [{}, {}])", p[0], p[1]),
             );
+            if finite && w.is_finite() && h.is_finite() {
+                v.check(
+                    p[0] >= -tol && p[0] <= w + tol && p[1] >= -tol && p[1] <= h + tol,
+                    "output.snapshots",
+                    format!(
+                        "point {k} [{}, {}] lies outside the specimen [0, {}] × [0, {}] (cm): a snapshot is the RVE of the Gauss point nearest a point of the specimen",
+                        p[0],
+                        p[1],
+                        super::validate::num(w),
+                        super::validate::num(h)
+                    ),
+                );
+            }
         }
     }
 }
@@ -459,5 +511,34 @@ mod tests {
             "rve.realization=\"per_point\"",
         ])
         .unwrap();
+    }
+
+    /// Specimen lengths outside the physical range and a compression beyond the height are
+    /// refused naming the key (they ended as a degenerate element or an RVE failure).
+    #[test]
+    fn non_physical_fe2_geometry_names_the_key() {
+        for (set, key) in [
+            ("geometry.height=1e-300", "geometry.height"),
+            ("geometry.width=1e300", "geometry.width"),
+            ("geometry.width=1e-4", "geometry.width"),
+            ("loading.top_displacement=100", "loading.top_displacement"),
+        ] {
+            let e = load_default(&[set]).unwrap_err().to_string();
+            assert!(e.contains(&format!("key `{key}`")), "{set}: {e}");
+        }
+    }
+
+    /// A snapshot point outside the 4 × 8 specimen is refused (it used to map silently to
+    /// the nearest Gauss point); the specimen's corners are inside.
+    #[test]
+    fn snapshots_outside_the_specimen_are_refused() {
+        let e = load_default(&["output.snapshots=[[100.0, 100.0]]"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("output.snapshots") && e.contains("outside the specimen [0, 4] × [0, 8]"),
+            "{e}"
+        );
+        load_default(&["output.snapshots=[[4.0, 8.0], [0.0, 0.0]]"]).unwrap();
     }
 }
