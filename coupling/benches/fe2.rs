@@ -2,10 +2,10 @@
 //! measurement is a whole FE² run of seconds.
 //!
 //! (b) Wall time per load step against the Gauss-point count (macro mesh) and the RVE size, on
-//!     1 and 2 threads in the same run (the micropolar coupling over three RVE sizes and meshes,
-//!     the second-gradient one, Q9F5L1 with RVE_7, on two meshes), and the parallel efficiency t₁ / (2 t₂). The run is the
+//!     1 and 2 threads in the same run (the micropolar coupling over five RVE sizes and three meshes,
+//!     the second-gradient one, Q9F5L1 with RVE_7 and RVE_11, on two meshes), and the parallel efficiency t₁ / (2 t₂). The run is the
 //!     default scene's event-driven path for a fixed number of steps (elastic steps, then the
-//!     first bond failures: damaged RVEs solved by Newton), medians of `REPEATS` runs.
+//!     first bond failures: damaged RVEs solved by Newton), medians of `REPEATS` runs (and the efficiency of the fastest runs).
 //! (c) Speed versus error, for the micropolar coupling (the default scene) and the
 //!     second-gradient one (its Q9F5L1 twin, `scenes/fe2_gradient.toml`), over RVE size and
 //!     macro mesh, each against a fine FE² reference of its own formulation (a finer mesh and a
@@ -33,7 +33,7 @@ use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
 
 const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
-const REPEATS: usize = 5;
+const REPEATS: usize = 7;
 const STEPS_B: usize = 12;
 const LAMBDA_C: f64 = 0.03;
 /// The peak runs stop once the force falls below this fraction of its peak.
@@ -300,20 +300,25 @@ fn main() {
     let c_only = std::env::args().any(|a| a == "--c-only");
     // (b)
     let mut csv = String::from(
-        "element,nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,broken_bonds,rve_eval_s,macro_other_s,break_pass_s,critical_s,serial_fraction,predicted_efficiency,attainable_efficiency,two_core_throughput\n",
+        "element,nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,efficiency_fastest,broken_bonds,rve_eval_s,macro_other_s,break_pass_s,critical_s,serial_fraction,predicted_efficiency,attainable_efficiency,two_core_throughput\n",
     );
     if !c_only {
         let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
         writeln!(md, "### (b) FE² wall time per load step ({STEPS_B} event-driven steps of the default scene and of its second-gradient twin, medians of {REPEATS}; load average at the start: {})\n", load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")).unwrap();
         md.push_str("Stages on 1 thread (ms per step): RVE evaluations (parallel), the rest of the macro Newton solves (assembly scatter, factorization, solve, commit: serial), break passes and the critical-bond search (parallel); serial fraction s = the remainder over the total, predicted 2-thread efficiency 1/(1 + s) (Amdahl, perfect balance of the parallel part); attainable efficiency t₁ / (2 t₂*) with t₂* the serial remainder plus, for every parallel region (one macro assembly's RVE evaluations, one break pass), the larger of half its work and its longest task (the 1-thread run's task times: the best any scheduler could do with one Gauss point per task); two-core throughput t₁ / t_pair, with t_pair the time per step of each of two independent 1-thread runs of the same configuration side by side (one per core): what the machine's two cores give this code when both are busy, the ceiling of any 2-thread efficiency.\n\n");
-        md.push_str("| element | mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | bonds broken | RVE eval (ms) | macro rest (ms) | break passes (ms) | critical search (ms) | serial fraction | predicted efficiency | attainable efficiency | two-core throughput |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        md.push_str("| element | mesh | Gauss points | RVE | particles | s/step 1 thread | s/step 2 threads | speed-up | efficiency | efficiency, fastest runs | bonds broken | RVE eval (ms) | macro rest (ms) | break passes (ms) | critical search (ms) | serial fraction | predicted efficiency | attainable efficiency | two-core throughput |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     }
     let mut scaling: Vec<meshes::plot::Series> = Vec::new();
-    let configs: [(Formulation, u32, &[usize]); 4] = [
+    // RVE_11 and RVE_13 (90 and 123 particles) are where the RVE solves dominate a step, as in
+    // production FE²; the small RVEs show the serial macro solve's share.
+    let configs: [(Formulation, u32, &[usize]); 7] = [
         (Formulation::Micropolar, 5, &[2, 4, 8]),
         (Formulation::Micropolar, 7, &[2, 4, 8]),
         (Formulation::Micropolar, 9, &[2, 4, 8]),
+        (Formulation::Micropolar, 11, &[2, 4, 8]),
+        (Formulation::Micropolar, 13, &[2, 4, 8]),
         (Formulation::Gradient, 7, &[2, 4]),
+        (Formulation::Gradient, 11, &[2, 4]),
     ];
     for (form, size, meshes) in configs {
         let mut xs = Vec::new();
@@ -348,6 +353,10 @@ fn main() {
             // The stage split of the median 1-thread run.
             stages.sort_by(|a, b| a.total.total_cmp(&b.total));
             let st = stages[stages.len() / 2];
+            // The fastest runs are the least disturbed by the rest of the machine (a VM whose
+            // timings scatter by ±20 %); both efficiencies are reported.
+            let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+            let eff_fastest = fastest(&t1) / (2.0 * fastest(&t2));
             let (m1, m2) = (median(t1), median(t2));
             let eff = m1 / (2.0 * m2);
             let sf = st.serial() / st.total;
@@ -358,13 +367,13 @@ fn main() {
             let traced = time_per_step(&su, 1, true).2;
             let attainable = traced.total / (2.0 * traced.best_two);
             eprintln!(
-                "(b) {} {nx}x{} RVE_{size}: {m1:.4} s / {m2:.4} s per step, efficiency {eff:.3}; 1 thread: {st:?}, serial fraction {sf:.3}, predicted efficiency {pred:.3}, attainable {attainable:.3}, two-core throughput {throughput:.3}",
+                "(b) {} {nx}x{} RVE_{size}: {m1:.4} s / {m2:.4} s per step, efficiency {eff:.3} (fastest runs {eff_fastest:.3}); 1 thread: {st:?}, serial fraction {sf:.3}, predicted efficiency {pred:.3}, attainable {attainable:.3}, two-core throughput {throughput:.3}",
                 form.name(),
                 2 * nx
             );
             writeln!(
                 csv,
-                "{},{nx},{},{ngp},{size},{np},{m1:.6},{m2:.6},{:.4},{eff:.4},{nb},{:.6},{:.6},{:.6},{:.6},{sf:.4},{pred:.4},{attainable:.4},{throughput:.4}",
+                "{},{nx},{},{ngp},{size},{np},{m1:.6},{m2:.6},{:.4},{eff:.4},{eff_fastest:.4},{nb},{:.6},{:.6},{:.6},{:.6},{sf:.4},{pred:.4},{attainable:.4},{throughput:.4}",
                 form.element(),
                 2 * nx,
                 m1 / m2,
@@ -377,11 +386,12 @@ fn main() {
             let ms = |x: f64| format!("{:.2}", 1e3 * x);
             writeln!(
                 md,
-                "| {} | {nx}×{} | {ngp} | RVE_{size} | {np} | {m1:.4} | {m2:.4} | {:.2} | {:.0} % | {nb} | {} | {} | {} | {} | {:.2} | {:.0} % | {:.0} % | {:.0} % |",
+                "| {} | {nx}×{} | {ngp} | RVE_{size} | {np} | {m1:.4} | {m2:.4} | {:.2} | {:.0} % | {:.0} % | {nb} | {} | {} | {} | {} | {:.2} | {:.0} % | {:.0} % | {:.0} % |",
                 form.element(),
                 2 * nx,
                 m1 / m2,
                 100.0 * eff,
+                100.0 * eff_fastest,
                 ms(st.evaluation),
                 ms(st.macro_other),
                 ms(st.break_pass),

@@ -491,6 +491,11 @@ impl<'a, M: Material> Solver<'a, M> {
         Ok(())
     }
 
+    /// The linear solver of the tangent, with its factorization counts and timings.
+    pub fn linear_solver(&self) -> &LinearSolver {
+        &self.lin
+    }
+
     /// (node id, component name) of a DOF (element id for a multiplier).
     pub fn describe_dof(&self, dof: usize) -> (usize, String) {
         let m = self.model;
