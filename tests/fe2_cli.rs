@@ -308,24 +308,25 @@ fn a_stalled_rve_newton_falls_back_to_relaxation_and_says_so() {
 fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
     let (_scene, file) = default_with_cohesion("granular", "none", "");
     let file = file.as_str();
-    let sets = |confinement: &str| {
-        vec![
-            file.to_string(),
-            "--set".into(),
-            format!("loading.confinement={confinement}"),
-            "--set".into(),
-            "mesh.nx=1".into(),
-            "--set".into(),
-            "mesh.ny=2".into(),
-            "--set".into(),
-            "rve.size=5".into(),
-            "--set".into(),
-            "run.max_steps=5".into(),
-            "--set".into(),
-            "output.vtk=false".into(),
-        ]
+    let sets = |confinement: &str, size: &str, extra: &[&str]| {
+        let mut v = vec![file.to_string()];
+        let c = format!("loading.confinement={confinement}");
+        let z = format!("rve.size={size}");
+        let kvs = [
+            c.as_str(),
+            "mesh.nx=1",
+            "mesh.ny=2",
+            z.as_str(),
+            "run.max_steps=5",
+            "output.vtk=false",
+        ];
+        for kv in kvs.iter().chain(extra) {
+            v.push("--set".into());
+            v.push(kv.to_string());
+        }
+        v
     };
-    let args = sets("0.0");
+    let args = sets("0.0", "5", &[]);
     let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     let (code, err, s, _) = run("granular_free", &args);
     assert_eq!(code, 3, "{err}");
@@ -338,13 +339,31 @@ fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
             && why.contains("load step"),
         "{why}"
     );
-    let args = sets("0.01");
+    let args = sets("0.01", "5", &[]);
     let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     let (code, err, s, _) = run("granular_confined", &args);
     assert_eq!(code, 0, "{err}");
     let y = curve(&s, "y");
     assert!(y.len() >= 5, "{y:?}");
     assert!(y.windows(2).all(|w| w[1] > w[0]), "{y:?}");
+    // With the default scene's RVE_7 the unconfined RVEs' Newton solves fail before any state
+    // converges (the macro iterates stretch them sideways), and dynamic relaxation finds no new
+    // contact network: it is reported as stalled at a named Gauss point after the cut-backs.
+    // Here with a stall window of 4 096 steps (3.6 s); with the default 16 384 this mesh takes
+    // 8.5 s, where relaxing on towards max_steps (2·10⁶) did not finish the default 8 × 16 mesh
+    // in 5 min.
+    let args = sets("0.0", "7", &["rve.relax.stall_steps=4096"]);
+    let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+    let (code, err, s, _) = run("granular_free_rve7", &args);
+    assert_eq!(code, 3, "{err}");
+    let why = s["stopped_by"].as_str().unwrap();
+    assert!(
+        why.starts_with("failure: ")
+            && why.contains("stalled: the residual did not halve in 4096 steps")
+            && why.contains("Gauss point")
+            && why.contains("load step 1"),
+        "{why}"
+    );
 }
 
 /// A macro mesh too coarse for a band (1 × 2 elements, RVE_9): the damage above half its

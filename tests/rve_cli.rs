@@ -137,6 +137,55 @@ fn granular_tension_and_stalled_newton_are_reported() {
     );
 }
 
+/// A frictionless granular RVE stretched sideways at zero confinement (the kinematics an FE²
+/// Newton iterate handed to one Gauss point of the unconfined granular specimen: H11 = 5e-3
+/// against H22 = −1e-3): Newton fails and dynamic relaxation has to rearrange the particles into
+/// a new contact network, with plateaus of its residual thousands of steps long. With the default
+/// stall window (16 384 steps without a halving) it gets there: exit 0, `fallback`, more than
+/// 4 096 relaxation steps, a compressive T22. With a window of 4 096 the relaxation is reported
+/// as stalled (exit 3, naming the RVE and the window) instead of running on towards
+/// `max_steps` = 2·10⁶ — which an assembly with a true mechanism would, for minutes per RVE.
+#[test]
+fn a_long_rearrangement_converges_and_a_stall_is_reported() {
+    let gran = scene("rve_granular.toml");
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "rve",
+            gran.as_str(),
+            "--H",
+            "0.005115375654532566,0.0004444233910043252,-3.554800519295207e-6,-0.0010100009202467963",
+            "--phi",
+            "-0.00012041919577699642",
+            "--kappa",
+            "0.00025102734735950864,-4.2117323596656487e-5",
+            "--set",
+            "rve.spacing=0.1",
+            "--set",
+            "seed=2004",
+            "--json",
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    let v = json(&fedem(&args(&[])));
+    assert_eq!(v["fallback"], true);
+    let it = v["iterations"].as_u64().unwrap();
+    assert!(it > 4096 && it < 16_384 * 4, "relaxation steps {it}");
+    assert!(v["T"][1][1].as_f64().unwrap() < 0.0, "{}", v["T"]);
+    let out = fedem(&args(&["--set", "rve.relax.stall_steps=4096"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("stalled: the residual did not halve in 4096 steps")
+            && err.contains("seed 2004"),
+        "{err}"
+    );
+    exit2(
+        &args(&["--set", "rve.relax.stall_steps=10"]),
+        &["rve.relax.stall_steps", "≥ 256"],
+    );
+}
+
 #[test]
 fn rve_too_small_for_the_order_is_exit_2() {
     let beam = scene("rve_beam.toml");

@@ -51,6 +51,7 @@
 //! [rve.relax]
 //! tol = 1e-9
 //! max_steps = 2000000
+//! stall_steps = 16384             # no halving of the residual in this many steps: stalled
 //! ```
 //!
 //! Units: kN, cm; unit thickness.
@@ -193,6 +194,8 @@ pub struct RelaxSection {
     pub tol: f64,
     #[serde(default = "relax_steps")]
     pub max_steps: usize,
+    #[serde(default = "relax_stall")]
+    pub stall_steps: usize,
 }
 
 impl Default for RelaxSection {
@@ -200,6 +203,7 @@ impl Default for RelaxSection {
         RelaxSection {
             tol: relax_tol(),
             max_steps: relax_steps(),
+            stall_steps: relax_stall(),
         }
     }
 }
@@ -254,6 +258,9 @@ fn relax_tol() -> f64 {
 }
 fn relax_steps() -> usize {
     RelaxOptions::default().max_steps
+}
+fn relax_stall() -> usize {
+    RelaxOptions::default().stall_steps
 }
 
 impl RveSection {
@@ -418,6 +425,15 @@ impl RveSection {
             "rve.relax.max_steps",
             "must be ≥ 1",
         );
+        // A healthy relaxation halves its residual every 10–70 steps (micro_dem::statics::relax).
+        v.check(
+            self.relax.stall_steps >= 256,
+            "rve.relax.stall_steps",
+            format!(
+                "must be ≥ 256, the steps without a halving of the residual after which the relaxation is stalled (got {})",
+                self.relax.stall_steps
+            ),
+        );
     }
 
     /// The RVE definition (the table must have validated).
@@ -482,6 +498,7 @@ impl RveSection {
                 relax: RelaxOptions {
                     tol: self.relax.tol,
                     max_steps: self.relax.max_steps,
+                    stall_steps: self.relax.stall_steps,
                 },
                 fallback: self.fallback,
             },

@@ -187,6 +187,15 @@ pub enum StaticsError {
         "equilibrium not reached in {iterations} iterations (relative residual {residual:.3e})"
     )]
     NotConverged { iterations: usize, residual: f64 },
+    #[error(
+        "stalled: the residual did not halve in {window} steps (at step {iterations}: relative residual {residual:.3e}, best {best:.3e}; no equilibrium found near the start: a mechanism, or a rearrangement longer than the window)"
+    )]
+    Stalled {
+        iterations: usize,
+        residual: f64,
+        best: f64,
+        window: usize,
+    },
     #[error("non-finite {what} at DOF {dof} (particle {})", dof / 3)]
     NonFinite { what: &'static str, dof: usize },
     #[error("avalanche: more than {limit} bond failures in one solve (the increment is too large)")]

@@ -12,6 +12,26 @@
 //! the unbalanced force is below `tol` times the mean element force (the measure of
 //! [`super::newton`]).
 //!
+//! Stalled when the residual has not fallen to half of its value at the last such halving
+//! for [`RelaxOptions::stall_steps`] steps (default 16 384). A healthy relaxation halves it
+//! every 10–70 steps (beam and granular RVE_7 to RVE_19 reach 1e-9 in 180–990 steps). A
+//! frictionless granular RVE stretched sideways at zero confinement rearranges: its residual
+//! sits on a plateau while particles are squeezed into the opening gaps, for a few thousand
+//! steps when a new contact network forms (one such RVE_7 converged after 23 145 steps, with
+//! plateaus longer than 4 096), for ever when none does (a mechanism: no progress in 16 384
+//! steps at a residual 24 times its best). Relaxing on to `max_steps` (2·10⁶) cost minutes per
+//! RVE there, and an FE² step evaluates hundreds.
+//!
+//! Stalled when the residual has not fallen to half of its value at the last such halving
+//! for [`RelaxOptions::stall_steps`] steps (default 16 384). A healthy relaxation halves it
+//! every 10–70 steps (beam and granular RVE_7 to RVE_19 reach 1e-9 in 180–990 steps). A
+//! frictionless granular RVE stretched sideways at zero confinement rearranges: its residual
+//! sits on a plateau while particles are squeezed into the opening gaps, for a few thousand
+//! steps when a new contact network forms (one such RVE_7 converged after 23 145 steps, with
+//! plateaus longer than 4 096), for ever when none does (a mechanism: no progress in 16 384
+//! steps at a residual 24 times its best). Relaxing on to `max_steps` (2·10⁶) cost minutes per
+//! RVE there, and an FE² step evaluates hundreds.
+//!
 //! Linear constraints `C q = b` are kept exactly: the start is projected onto them
 //! (M-weighted), and the dynamics carries the constraint forces `Cᵀλ`,
 //! `λ = (C M⁻¹ Cᵀ)⁻¹ C M⁻¹ r`, so that `C v = 0` at every step.
@@ -34,6 +54,8 @@ pub struct RelaxOptions {
     /// Converged when `max |r_f| ≤ tol · F̄`.
     pub tol: f64,
     pub max_steps: usize,
+    /// Stalled (an error) when the residual has not halved for this many steps (module docs).
+    pub stall_steps: usize,
 }
 
 impl Default for RelaxOptions {
@@ -41,6 +63,7 @@ impl Default for RelaxOptions {
         RelaxOptions {
             tol: 1e-9,
             max_steps: 2_000_000,
+            stall_steps: 16_384,
         }
     }
 }
@@ -178,6 +201,8 @@ pub fn relax(
     let mut c: f64 = 0.0;
     let mut ke_old = 0.0;
     effective_force(cons, &mg, pres, &ws.mass, &ws.r, &mut f);
+    // The residual at the last halving, the step it was reached, and the best one seen.
+    let (mut mark, mut mark_step, mut best) = (f64::INFINITY, 0usize, f64::INFINITY);
     for step in 0..=opts.max_steps {
         ws.r_old.copy_from_slice(&ws.r);
         gram.project(cons, pres, &mut ws.r_old, &mut ws.lambda);
@@ -193,6 +218,18 @@ pub fn relax(
         rep.stats = stats;
         if rel <= opts.tol || pres.free().is_empty() {
             return Ok(rep);
+        }
+        best = best.min(rel);
+        if rel <= 0.5 * mark {
+            (mark, mark_step) = (rel, step);
+        } else if step - mark_step >= opts.stall_steps {
+            rep.residuals.push(rel);
+            return Err(StaticsError::Stalled {
+                iterations: step,
+                residual: rel,
+                best,
+                window: opts.stall_steps,
+            });
         }
         if step == opts.max_steps {
             break;
