@@ -518,9 +518,11 @@ fn bad_input_exits_2_naming_the_key() {
 
 /// FE² with interface-bonded RVEs (`rve.cohesion = "interface"`): the default scene with its
 /// `[rve.beam]` table replaced by the `[rve.interface]` of `scenes/rve_interface.toml`, on a
-/// 2 × 4 mesh with RVE_5, 20 steps to λ = 1. It ends with exit 0 (or a clean exit 3 with
-/// `stopped_by = "failure: …"`); the summary is finite, and the interfaces soften: the final
-/// secant stiffness of the load–displacement curve is below that of the first step.
+/// 2 × 4 mesh with RVE_5, 60 steps to λ = 3. It ends with exit 0 (or a clean exit 3 with
+/// `stopped_by = "failure: …"`); the summary is finite, the interfaces soften — the final
+/// secant stiffness of the load–displacement curve is below that of the first step — and
+/// interfaces detach ((5.16), one event at a time inside the RVE solves; measured 87 of 1120
+/// at 20 of the 32 Gauss points), so the detachment path runs inside the macro Newton.
 #[test]
 fn interface_bonded_rves_run_in_fe2() {
     let probe = std::fs::read_to_string(
@@ -534,12 +536,15 @@ fn interface_bonded_rves_run_in_fe2() {
         "mesh.nx=2",
         "mesh.ny=4",
         "rve.size=5",
-        "run.max_steps=20",
-        "solver.max_load_factor=1.0",
+        "run.max_steps=60",
+        "solver.max_load_factor=3.0",
         "output.vtk=false",
     ] {
         args.extend(["--set", set]);
     }
+    let mut args1 = args.clone();
+    args.extend(["--set", "run.threads=2"]);
+    args1.extend(["--set", "run.threads=1"]);
     let (code, err, s, _out) = run("fe2_interface", &args);
     assert!(code == 0 || code == 3, "exit {code}: {err}");
     assert!(!err.contains("panicked"), "{err}");
@@ -561,6 +566,14 @@ fn interface_bonded_rves_run_in_fe2() {
         end < 0.99 * first,
         "the interfaces soften: secant {first} → {end}"
     );
+    let detached = s["counts"]["broken_bonds"].as_u64().unwrap();
+    assert!(detached > 0, "no interface detached");
+    assert!(f(&s, "damaged_gauss_points") > 0.0);
+    // Softening and detachment inside the RVE solves do not depend on the thread count.
+    let (code1, err1, s1, _out1) = run("fe2_interface_1thread", &args1);
+    assert_eq!(code1, code, "{err1}");
+    assert_eq!(curve(&s1, "y"), ys, "1 and 2 threads differ");
+    assert_eq!(s1["counts"]["broken_bonds"], s["counts"]["broken_bonds"]);
 }
 
 /// A snapshot point outside the specimen is exit 2 naming `output.snapshots` (it used to be
