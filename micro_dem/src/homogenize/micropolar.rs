@@ -214,6 +214,11 @@ pub struct Loads {
     pub virial: Matrix2<f64>,
     /// `Σ f_c ⊗ (x_c − c)` over the outward contacts (their part of `cut_moment`).
     pub cut_contact: Matrix2<f64>,
+    /// Membership stamps by particle (`stamp[k] == tag`: k is a member of the RVE being
+    /// evaluated): O(1) lookups instead of a binary search of the member list per interaction,
+    /// which was most of [`outward_loads`]' time. Scratch, reused across RVEs.
+    stamp: Vec<u32>,
+    tag: u32,
 }
 
 impl Loads {
@@ -250,7 +255,18 @@ pub fn outward_loads(
     out.virial = Matrix2::zeros();
     out.cut_contact = Matrix2::zeros();
     let x = state.x;
-    let is_member = |k: usize| k != EXTERNAL && rve.members.binary_search(&k).is_ok();
+    if out.stamp.len() < x.len() || out.tag == u32::MAX {
+        out.stamp.clear();
+        out.stamp.resize(x.len(), 0);
+        out.tag = 0;
+    }
+    out.tag += 1;
+    let tag = out.tag;
+    for &m in &rve.members {
+        out.stamp[m] = tag;
+    }
+    let stamp = &out.stamp;
+    let is_member = |k: usize| k != EXTERNAL && stamp.get(k) == Some(&tag);
     for (l, &m) in rve.members.iter().enumerate() {
         let xm = x[m];
         for &e in inter.of(m) {
