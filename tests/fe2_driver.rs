@@ -224,18 +224,12 @@ fn events_run(
     su: &Setup,
     steps: usize,
 ) -> (Vec<(f64, f64)>, Vec<coupling::rve::RveState>, Vec<f64>) {
-    let mut opts = su.options;
-    opts.max_steps = steps;
     let mut curve = Vec::new();
-    let (s, _) = fe2::drive(
-        &su.problem,
-        &su.model,
-        &su.material,
-        opts,
-        su.path,
-        |s, _, _: &StepBreaks| curve.push((s.lambda, su.problem.force(s))),
-    )
-    .unwrap();
+    let (s, _) = su
+        .drive_steps(steps, |s, _, _: &StepBreaks| {
+            curve.push((s.lambda, su.problem.force(s)))
+        })
+        .unwrap();
     (curve, s.committed.clone(), s.u.clone())
 }
 
@@ -266,17 +260,7 @@ fn one_and_two_threads_give_bitwise_the_same_run() {
 /// Drives the event path to the first state with broken bonds (then re-equilibrated), and
 /// returns the solver there.
 fn to_damaged<'a>(su: &'a Setup, steps: usize) -> Solver<'a, RveMaterial> {
-    let mut opts = su.options;
-    opts.max_steps = steps;
-    let (mut s, _) = fe2::drive(
-        &su.problem,
-        &su.model,
-        &su.material,
-        opts,
-        su.path,
-        |_, _, _| {},
-    )
-    .unwrap();
+    let (mut s, _) = su.drive_steps(steps, |_, _, _| {}).unwrap();
     // Break what the last step made critical and re-equilibrate (as the next event would).
     su.material.break_pass(&mut s.committed).unwrap();
     s.reequilibrate().unwrap();

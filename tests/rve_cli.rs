@@ -14,6 +14,18 @@ fn scene(name: &str) -> String {
     format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `fedem rve SCENE --set rve.order="gradient"` followed by `rest`.
+fn gradient_probe<'a>(scene: &'a str, rest: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec!["rve", scene, "--set", "rve.order=\"gradient\""];
+    a.extend_from_slice(rest);
+    a
+}
+
+/// `fedem rve SCENE --H 0.001,0,0,0 --json --set KEY=VALUE`.
+fn probe_with<'a>(scene: &'a str, set: &'a str) -> [&'a str; 7] {
+    ["rve", scene, "--H", "0.001,0,0,0", "--json", "--set", set]
+}
+
 fn json(out: &Output) -> serde_json::Value {
     assert_eq!(
         out.status.code(),
@@ -227,16 +239,7 @@ fn non_finite_kinematics_is_exit_2() {
         &["--kappa", "finite"],
     );
     exit2(
-        &[
-            "rve",
-            &beam,
-            "--set",
-            "rve.order=\"gradient\"",
-            "--H",
-            "0,0,0,0",
-            "--G",
-            "0,0,0,0,0,NaN",
-        ],
+        &gradient_probe(&beam, &["--H", "0,0,0,0", "--G", "0,0,0,0,0,NaN"]),
         &["--G", "finite"],
     );
 }
@@ -250,29 +253,11 @@ fn mismatched_formulation_and_rve_type_is_exit_2() {
         &["--G", "micropolar"],
     );
     exit2(
-        &[
-            "rve",
-            &beam,
-            "--set",
-            "rve.order=\"gradient\"",
-            "--H",
-            "0.001,0,0,0",
-            "--phi",
-            "0.001",
-        ],
+        &gradient_probe(&beam, &["--H", "0.001,0,0,0", "--phi", "0.001"]),
         &["--phi", "gradient"],
     );
     exit2(
-        &[
-            "rve",
-            &beam,
-            "--set",
-            "rve.order=\"gradient\"",
-            "--H",
-            "0.001,0,0,0",
-            "--kappa",
-            "0.001,0",
-        ],
+        &gradient_probe(&beam, &["--H", "0.001,0,0,0", "--kappa", "0.001,0"]),
         &["--kappa", "gradient"],
     );
     // Minimal boundary conditions exist for the micropolar order only.
@@ -453,15 +438,7 @@ fn spacing_outside_the_physical_range_is_exit_2() {
     let beam = scene("rve_beam.toml");
     for d in ["1e300", "1e-300", "1e5"] {
         exit2(
-            &[
-                "rve",
-                &beam,
-                "--H",
-                "0.001,0,0,0",
-                "--json",
-                "--set",
-                &format!("rve.spacing={d}"),
-            ],
+            &probe_with(&beam, &format!("rve.spacing={d}")),
             &["rve.spacing", "must lie in"],
         );
     }
@@ -505,28 +482,11 @@ fn kinematics_beyond_a_strain_of_order_one_are_exit_2() {
         exit2(&a, &[key, "a strain of order one"]);
     }
     exit2(
-        &[
-            "rve",
-            &beam,
-            "--set",
-            "rve.order=\"gradient\"",
-            "--H",
-            "0,0,0,0",
-            "--G",
-            "0,3,0,0,0,0",
-        ],
+        &gradient_probe(&beam, &["--H", "0,0,0,0", "--G", "0,3,0,0,0,0"]),
         &["--G", "a strain of order one"],
     );
     exit2(
-        &[
-            "rve",
-            &beam,
-            "--H",
-            "0.001,0,0,0",
-            "--json",
-            "--set",
-            "rve.beam.eps_max=1e-300",
-        ],
+        &probe_with(&beam, "rve.beam.eps_max=1e-300"),
         &["rve.beam.eps_max"],
     );
     let j = json(&fedem(&["rve", &beam, "--H", "0.2,0,0,0", "--json"]));

@@ -116,23 +116,13 @@ fn counters(su: &Setup) -> [u64; 4] {
 /// the stage times per step; with `trace` (on one thread) also the balanced bound, from a run
 /// whose task recording makes it slightly slower than the timed ones.
 fn time_per_step(su: &Setup, threads: usize, trace: bool) -> (f64, usize, Stages) {
-    let mut opts = su.options;
-    opts.max_steps = STEPS_B;
     let c0 = counters(su);
     let tasks = &su.material.counters.tasks;
     tasks.take();
     tasks.record(trace);
     with_threads(threads, || {
         let t = Instant::now();
-        let (s, _) = fe2::drive(
-            &su.problem,
-            &su.model,
-            &su.material,
-            opts,
-            su.path,
-            |_, _, _| {},
-        )
-        .unwrap();
+        let (s, _) = su.drive_steps(STEPS_B, |_, _, _| {}).unwrap();
         let n = s.reports.len() as f64;
         let total = t.elapsed().as_secs_f64() / n;
         let c1 = counters(su);
@@ -205,15 +195,11 @@ fn peak(sets: &[String], threads: usize) -> (f64, f64, usize) {
     let su = setup(threads, &sets);
     let (p, nb) = with_threads(threads, || {
         let mut p: f64 = 0.0;
-        let (s, _) = fe2::drive(
-            &su.problem,
-            &su.model,
-            &su.material,
-            su.options,
-            su.path,
-            |s, _, _| p = p.max(su.problem.force(s)),
-        )
-        .unwrap();
+        let (s, _) = su
+            .drive_steps(su.options.max_steps, |s, _, _| {
+                p = p.max(su.problem.force(s))
+            })
+            .unwrap();
         (p, fe2::broken_bonds(&s.committed))
     });
     (p, t.elapsed().as_secs_f64(), nb)

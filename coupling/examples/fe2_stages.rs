@@ -49,8 +49,6 @@ fn main() {
     let su = with_threads(setup_threads, || {
         fe2::setup(&loaded.scene, "default").unwrap()
     });
-    let mut opts = su.options;
-    opts.max_steps = steps;
     let c = &su.material.counters;
     let read = || {
         [
@@ -65,15 +63,7 @@ fn main() {
         let c0 = read();
         with_threads(threads, || {
             let t = Instant::now();
-            let (s, _) = fe2::drive(
-                &su.problem,
-                &su.model,
-                &su.material,
-                opts,
-                su.path,
-                |_, _, _| {},
-            )
-            .unwrap();
+            let (s, _) = su.drive_steps(steps, |_, _, _| {}).unwrap();
             let n = s.reports.len() as f64;
             let total = t.elapsed().as_secs_f64() / n * 1e3;
             let c1 = read();

@@ -488,6 +488,27 @@ pub struct Setup {
     pub path: LoadPath,
 }
 
+impl Setup {
+    /// [`drive`] of this set-up's problem, model, material and load path, with its solver
+    /// options but at most `max_steps` converged steps.
+    pub fn drive_steps(
+        &self,
+        max_steps: usize,
+        on_step: impl FnMut(&Solver<'_, RveMaterial>, &StepReport, &StepBreaks),
+    ) -> std::result::Result<(Solver<'_, RveMaterial>, PathEnd), FemError> {
+        let mut options = self.options;
+        options.max_steps = max_steps;
+        drive(
+            &self.problem,
+            &self.model,
+            &self.material,
+            options,
+            self.path,
+            on_step,
+        )
+    }
+}
+
 /// Builds the [`Setup`] of a validated scene (`name` for messages). Builds the RVE
 /// realizations in the current rayon pool.
 pub fn setup(sc: &Fe2Scene, name: &str) -> Result<Setup> {
