@@ -22,16 +22,6 @@
 //! steps at a residual 24 times its best). Relaxing on to `max_steps` (2·10⁶) cost minutes per
 //! RVE there, and an FE² step evaluates hundreds.
 //!
-//! Stalled when the residual has not fallen to half of its value at the last such halving
-//! for [`RelaxOptions::stall_steps`] steps (default 16 384). A healthy relaxation halves it
-//! every 10–70 steps (beam and granular RVE_7 to RVE_19 reach 1e-9 in 180–990 steps). A
-//! frictionless granular RVE stretched sideways at zero confinement rearranges: its residual
-//! sits on a plateau while particles are squeezed into the opening gaps, for a few thousand
-//! steps when a new contact network forms (one such RVE_7 converged after 23 145 steps, with
-//! plateaus longer than 4 096), for ever when none does (a mechanism: no progress in 16 384
-//! steps at a residual 24 times its best). Relaxing on to `max_steps` (2·10⁶) cost minutes per
-//! RVE there, and an FE² step evaluates hundreds.
-//!
 //! Linear constraints `C q = b` are kept exactly: the start is projected onto them
 //! (M-weighted), and the dynamics carries the constraint forces `Cᵀλ`,
 //! `λ = (C M⁻¹ Cᵀ)⁻¹ C M⁻¹ r`, so that `C v = 0` at every step.
