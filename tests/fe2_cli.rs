@@ -314,8 +314,6 @@ fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
         let z = format!("rve.size={size}");
         let kvs = [
             c.as_str(),
-            "mesh.nx=1",
-            "mesh.ny=2",
             z.as_str(),
             "run.max_steps=5",
             "output.vtk=false",
@@ -326,7 +324,8 @@ fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
         }
         v
     };
-    let args = sets("0.0", "5", &[]);
+    let one_by_two = ["mesh.nx=1", "mesh.ny=2"];
+    let args = sets("0.0", "5", &one_by_two);
     let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     let (code, err, s, _) = run("granular_free", &args);
     assert_eq!(code, 3, "{err}");
@@ -339,7 +338,7 @@ fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
             && why.contains("load step"),
         "{why}"
     );
-    let args = sets("0.01", "5", &[]);
+    let args = sets("0.01", "5", &one_by_two);
     let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     let (code, err, s, _) = run("granular_confined", &args);
     assert_eq!(code, 0, "{err}");
@@ -349,21 +348,36 @@ fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
     // With the default scene's RVE_7 the unconfined RVEs' Newton solves fail before any state
     // converges (the macro iterates stretch them sideways), and dynamic relaxation finds no new
     // contact network: it is reported as stalled at a named Gauss point after the cut-backs.
-    // Here with a stall window of 4 096 steps (3.6 s); with the default 16 384 this mesh takes
-    // 8.5 s, where relaxing on towards max_steps (2·10⁶) did not finish the default 8 × 16 mesh
-    // in 5 min.
-    let args = sets("0.0", "7", &["rve.relax.stall_steps=4096"]);
-    let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
-    let (code, err, s, _) = run("granular_free_rve7", &args);
-    assert_eq!(code, 3, "{err}");
-    let why = s["stopped_by"].as_str().unwrap();
-    assert!(
-        why.starts_with("failure: ")
-            && why.contains("stalled: the residual did not halve in 4096 steps")
-            && why.contains("Gauss point")
-            && why.contains("load step 1"),
-        "{why}"
-    );
+    // Here on 2 × 4 elements with a stall window of 4 096 steps (5.6 s on 2 threads, 7.7 s on
+    // 1). A failing assembly skips the elements after its first failure, so the report names
+    // the same point on 1 and 2 threads (the lowest failing one); relaxing on towards
+    // max_steps (2·10⁶) did not finish the default 8 × 16 mesh in 5 min, which now takes 26 s.
+    let mut whys = Vec::new();
+    for threads in ["run.threads=2", "run.threads=1"] {
+        let args = sets(
+            "0.0",
+            "7",
+            &[
+                "mesh.nx=2",
+                "mesh.ny=4",
+                "rve.relax.stall_steps=4096",
+                threads,
+            ],
+        );
+        let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let (code, err, s, _) = run("granular_free_rve7", &args);
+        assert_eq!(code, 3, "{err}");
+        let why = s["stopped_by"].as_str().unwrap().to_string();
+        assert!(
+            why.starts_with("failure: ")
+                && why.contains("stalled: the residual did not halve in 4096 steps")
+                && why.contains("element 1 Gauss point 0")
+                && why.contains("load step 1"),
+            "{why}"
+        );
+        whys.push(why);
+    }
+    assert_eq!(whys[0], whys[1], "the report depends on the thread count");
 }
 
 /// A macro mesh too coarse for a band (1 × 2 elements, RVE_9): the damage above half its

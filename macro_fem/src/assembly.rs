@@ -26,6 +26,7 @@ use crate::material::{Formulation, GaussPointId, Kinematics, MAX_STRAIN, Materia
 use crate::quadrature::{self, Rule};
 use meshes::{CellKind, Mesh};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 
 /// One element of the model.
 #[derive(Debug, Clone)]
@@ -1720,6 +1721,8 @@ struct ElementOut {
     fe: Vec<f64>,
     energy: f64,
     error: Option<GaussFailure>,
+    /// Not evaluated: an element with a lower index had failed (the pass fails).
+    skipped: bool,
     /// The element's share m_aᵀ K_e m_b (a ≤ b, row-major upper triangle) of the mode Gram
     /// matrix (empty unless modes are requested).
     gram: Vec<f64>,
@@ -1998,6 +2001,7 @@ pub fn assemble_with_modes<M: Material>(
             fe: vec![0.0; nd],
             energy: 0.0,
             error: None,
+            skipped: false,
             gram: vec![0.0; ngram],
         })
         .collect();
@@ -2006,12 +2010,22 @@ pub fn assemble_with_modes<M: Material>(
         let end = (start + BLOCK).min(ne);
         let cnt = end - start;
         let tr = &mut trial[start * ngp..end * ngp];
+        // Once element j has failed, an element k > j not yet started is skipped: the pass
+        // fails with the lowest failing element whatever is skipped (every element below it
+        // is evaluated), so the reported failure does not depend on the scheduling, and a
+        // failing pass does not pay for the expensive failures of the points after it (an RVE
+        // whose relaxation stalls costs about a second).
+        let first_failure = AtomicUsize::new(usize::MAX);
         bufs[..cnt]
             .par_iter_mut()
             .zip(tr.par_chunks_mut(ngp))
             .enumerate()
             .for_each(|(i, (buf, ts))| {
                 let k = start + i;
+                buf.skipped = k > first_failure.load(AtomicOrdering::Relaxed);
+                if buf.skipped {
+                    return;
+                }
                 element_kernel(
                     model,
                     material,
@@ -2022,7 +2036,9 @@ pub fn assemble_with_modes<M: Material>(
                     with_k,
                     buf,
                 );
-                if nmodes > 0 && buf.error.is_none() {
+                if buf.error.is_some() {
+                    first_failure.fetch_min(k, AtomicOrdering::Relaxed);
+                } else if nmodes > 0 {
                     element_gram(&model.elements[k], &buf.ke, modes, &mut buf.gram);
                 }
             });
@@ -2030,6 +2046,7 @@ pub fn assemble_with_modes<M: Material>(
             if let Some(err) = &buf.error {
                 return Err(err.clone());
             }
+            debug_assert!(!buf.skipped, "a skipped element before the first failure");
             let e = &model.elements[start + i];
             out.energy += buf.energy;
             let mut c = 0;
@@ -2099,6 +2116,7 @@ pub fn mode_gram<M: Material>(
         fe: vec![0.0; nd],
         energy: 0.0,
         error: None,
+        skipped: false,
         gram: Vec::new(),
     };
     let mut me = vec![vec![0.0; nd]; k];
