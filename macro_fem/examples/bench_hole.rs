@@ -3,7 +3,7 @@
 //!
 //! ```sh
 //! cargo run --release -p macro_fem --example bench_hole -- --element T6/T3 --loading exact \
-//!     --repeat 5 [--ordering amd|nd] m1.msh m2.msh
+//!     --repeat 5 [--ordering auto|amd|nd|split] m1.msh m2.msh
 //! ```
 //!
 //! Timed (`median_s`, `min_s`, `max_s` over `--repeat` runs): `Solution::solve_s` of
@@ -65,8 +65,10 @@ fn main() {
                 ordering = match args.next().as_deref() {
                     Some("nd") => FillOrdering::NestedDissection,
                     Some("amd") => FillOrdering::Amd,
+                    Some("split") => FillOrdering::Split,
+                    Some("auto") => FillOrdering::Auto,
                     other => {
-                        eprintln!("--ordering nd|amd, not {other:?}");
+                        eprintln!("--ordering auto|amd|nd|split, not {other:?}");
                         std::process::exit(2)
                     }
                 }
@@ -120,6 +122,8 @@ fn main() {
             match ordering {
                 FillOrdering::NestedDissection => "nd",
                 FillOrdering::Amd => "amd",
+                FillOrdering::Split => "split",
+                FillOrdering::Auto => "auto",
             },
             sol.dofs,
             sol.elements,

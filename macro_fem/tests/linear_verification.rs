@@ -10,7 +10,7 @@ use macro_fem::element::ElementType;
 use macro_fem::material::{LinearElastic, LinearMicropolar, Material, MicropolarConstants};
 use macro_fem::post;
 use macro_fem::problems::{Engineering, HoleLoading, HoleProblem, LayerProblem, solve_linear};
-use macro_fem::{FemError, Model, Solver, SolverOptions};
+use macro_fem::{FemError, FillOrdering, Model, Solver, SolverOptions};
 use meshes::structured::{self, Block, Side};
 use meshes::{CellKind, Mesh};
 use std::sync::Arc;
@@ -622,6 +622,62 @@ fn plate_with_hole_scf() {
                 "{e} a/l_b = {al} N = {n}: SCF {got} vs {exact}"
             );
         }
+    }
+}
+
+/// The split factorization (`FillOrdering::Split`: the top-level separator, the two parts
+/// factorized independently, the separator's Schur complement densely; the default from
+/// `SPLIT_MIN_DOFS` on) solves the hole problem as the single AMD factorization does: the
+/// nodal u and φ agree to 1e-10 of their largest value and the SCF to 1e-10 (measured: about
+/// 1e-13, rounding), bitwise alike on one and two threads; `Auto` takes it on a mesh of more
+/// than `SPLIT_MIN_DOFS` free DOFs (bitwise the split's answer).
+#[test]
+fn split_factorization_solves_the_hole_problem_like_amd_on_any_thread_count() {
+    let a = 0.216;
+    for e in ["Q9/Q4", "T6/T3"] {
+        let (p, et, _) = hole_case(a, 1.063, 0.5, e);
+        let mesh = hole_mesh(et.cell_kind(), a, 8.0 * a, 72, 56, 60.0);
+        let with = |ordering: FillOrdering, threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| p.solve_with(mesh.clone(), et, ordering).unwrap())
+        };
+        let amd = with(FillOrdering::Amd, 2);
+        assert!(
+            amd.dofs > macro_fem::solve::SPLIT_MIN_DOFS,
+            "{} dofs",
+            amd.dofs
+        );
+        let split1 = with(FillOrdering::Split, 1);
+        let split2 = with(FillOrdering::Split, 2);
+        let auto = with(FillOrdering::Auto, 2);
+        assert_eq!(split1.u, split2.u, "{e}: bitwise on 1 and 2 threads");
+        assert_eq!(split1.phi, split2.phi);
+        assert_eq!(auto.u, split2.u, "{e}: Auto splits");
+        let max = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, |m, x| m.max(x.abs()));
+        let u_scale = max(&mut amd.u.iter().flatten().copied());
+        let du = max(&mut amd
+            .u
+            .iter()
+            .flatten()
+            .zip(split2.u.iter().flatten())
+            .map(|(x, y)| x - y));
+        let p_scale = max(&mut amd.phi.iter().copied());
+        let dp = max(&mut amd.phi.iter().zip(&split2.phi).map(|(x, y)| x - y));
+        let (s_amd, s_split) = (amd.scalar("scf").unwrap(), split2.scalar("scf").unwrap());
+        println!(
+            "{e}: {} dofs, |Δu| {:.1e}, |Δφ| {:.1e} (relative), SCF {s_amd} vs {s_split}",
+            amd.dofs,
+            du / u_scale,
+            dp / p_scale
+        );
+        assert!(
+            du <= 1e-10 * u_scale && dp <= 1e-10 * p_scale,
+            "{e}: {du:e} {dp:e}"
+        );
+        assert!((s_amd - s_split).abs() <= 1e-10 * s_amd);
     }
 }
 

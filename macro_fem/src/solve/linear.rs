@@ -12,7 +12,7 @@
 //! faer runs sequentially here (`Par::Seq`): its parallel kernels are not guaranteed to
 //! round identically on different thread counts, and the element loop already uses the cores.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{self, LltRef, SymbolicCholesky};
 use faer::sparse::linalg::lu::{self, LuRef, NumericLu, SymbolicLu};
@@ -20,6 +20,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use super::ordering::{BlockGraph, FactorStats};
+use super::schur::{SplitCholesky, symbolic_lower};
 
 /// A failed factorization.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -35,6 +36,8 @@ enum Kind {
         symbolic: SymbolicLu<usize>,
         numeric: NumericLu<usize, f64>,
     },
+    /// Cholesky in two parts and a separator ([`super::schur`]).
+    Split(Box<SplitCholesky>),
 }
 
 /// The fill-reducing ordering of a Cholesky factorization.
@@ -192,61 +195,50 @@ impl LinearSolver {
     /// numbering at row and column `pos[i]`. The factorization then reads the values in
     /// place (no permuted copy per factorization); [`Self::solve_in_place`] takes and returns
     /// vectors in the caller's numbering. `analysis_s` includes `ordering_s`, the wall time
-    /// the caller spent on the ordering.
+    /// the caller spent on the ordering. With `split = Some((n_a, n_b))` the order is
+    /// [A | B | S], two parts of n_a and n_b unknowns that the rest S separates, factorized
+    /// at once ([`super::schur`]).
     pub fn cholesky_ordered(
         col_ptr: &[usize],
         row_idx: &[usize],
         pos: Vec<usize>,
         ordering_s: f64,
+        split: Option<(usize, usize)>,
     ) -> Result<Self, FactorError> {
         let t0 = std::time::Instant::now();
         let n = pos.len();
-        // faer's symbolic analysis without a permutation reads the upper triangle whatever
-        // side it is told (it converts only permuted input); its numeric supernodal
-        // factorization reads the lower one in place. So the analysis gets the transposed
-        // pattern, built once.
-        let mut up_ptr = vec![0usize; n + 1];
-        for &r in row_idx {
-            up_ptr[r + 1] += 1;
-        }
-        for c in 0..n {
-            up_ptr[c + 1] += up_ptr[c];
-        }
-        let mut up_idx = vec![0usize; row_idx.len()];
-        let mut next = up_ptr.clone();
-        for c in 0..n {
-            for &r in &row_idx[col_ptr[c]..col_ptr[c + 1]] {
-                up_idx[next[r]] = c;
-                next[r] += 1;
+        let (kind, stats, req) = match split {
+            Some((n_a, n_b)) => {
+                let s = SplitCholesky::new(col_ptr, row_idx, n_a, n_b)?;
+                let stats = s.stats;
+                (Kind::Split(Box::new(s)), stats, StackReq::EMPTY)
             }
-        }
-        drop(next);
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &up_ptr, None, &up_idx);
-        let fail = |e: faer::sparse::FaerError| FactorError(format!("symbolic analysis: {e:?}"));
-        let s = cholesky::factorize_symbolic_cholesky(
-            sym,
-            Side::Upper,
-            cholesky::SymmetricOrdering::Identity,
-            Default::default(),
-        )
-        .map_err(fail)?;
-        let stats = Some(FactorStats::of(&s));
-        let req = s
-            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
-            .or(s.solve_in_place_scratch::<f64>(1, Par::Seq));
-        let values = vec![0.0; s.len_val()];
+            None => {
+                let s = symbolic_lower(n, col_ptr, None, row_idx, Default::default())?;
+                let stats = FactorStats::of(&s);
+                let req = s
+                    .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+                    .or(s.solve_in_place_scratch::<f64>(1, Par::Seq));
+                let values = vec![0.0; s.len_val()];
+                (
+                    Kind::Llt {
+                        symbolic: s,
+                        values,
+                    },
+                    stats,
+                    req,
+                )
+            }
+        };
         Ok(LinearSolver {
             n,
             nnz: row_idx.len(),
-            kind: Kind::Llt {
-                symbolic: s,
-                values,
-            },
+            kind,
             buffer: MemBuffer::new(req),
             pos: Some((pos, vec![0.0; n])),
             factored: false,
             factorizations: 0,
-            stats,
+            stats: Some(stats),
             analysis_s: ordering_s + t0.elapsed().as_secs_f64(),
             factor_s: 0.0,
             solve_s: 0.0,
@@ -255,7 +247,7 @@ impl LinearSolver {
 
     /// Whether this solver uses Cholesky.
     pub fn is_cholesky(&self) -> bool {
-        matches!(self.kind, Kind::Llt { .. })
+        matches!(self.kind, Kind::Llt { .. } | Kind::Split(_))
     }
 
     /// Numeric factorization of the matrix with `values` in the analysed pattern
@@ -303,6 +295,7 @@ impl LinearSolver {
                         FactorError(format!("LU factorization failed ({e:?}): singular tangent"))
                     })?;
             }
+            Kind::Split(s) => s.factorize(col_ptr, row_idx, values)?,
         }
         self.factored = true;
         self.factorizations += 1;
@@ -319,28 +312,36 @@ impl LinearSolver {
                 for (i, &p) in pos.iter().enumerate() {
                     xp[p] = rhs[i];
                 }
-                solve_raw(&self.kind, &mut self.buffer, xp);
+                solve_raw(&mut self.kind, &mut self.buffer, xp);
                 for (i, &p) in pos.iter().enumerate() {
                     rhs[i] = xp[p];
                 }
             }
-            None => solve_raw(&self.kind, &mut self.buffer, rhs),
+            None => solve_raw(&mut self.kind, &mut self.buffer, rhs),
         }
         self.solve_s += t0.elapsed().as_secs_f64();
     }
 }
 
 /// The triangular solves of a factorization, in its own numbering.
-fn solve_raw(kind: &Kind, buffer: &mut MemBuffer, rhs: &mut [f64]) {
+fn solve_raw(kind: &mut Kind, buffer: &mut MemBuffer, rhs: &mut [f64]) {
     let n = rhs.len();
     let stack = MemStack::new(buffer);
-    let x = MatMut::from_column_major_slice_mut(rhs, n, 1);
     match kind {
-        Kind::Llt { symbolic, values } => {
-            LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, x, Par::Seq, stack)
-        }
+        Kind::Llt { symbolic, values } => LltRef::new(symbolic, values).solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, n, 1),
+            Par::Seq,
+            stack,
+        ),
         Kind::Lu { symbolic, numeric } => LuRef::new_unchecked(symbolic, numeric)
-            .solve_in_place_with_conj(Conj::No, x, Par::Seq, stack),
+            .solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(rhs, n, 1),
+                Par::Seq,
+                stack,
+            ),
+        Kind::Split(s) => s.solve_in_place(rhs),
     }
 }
 

@@ -10,6 +10,7 @@ pub mod arclength;
 pub mod linear;
 pub mod newton;
 pub mod ordering;
+mod schur;
 
 use crate::assembly::{self, Assembled, GaussFailure, Model, Pattern};
 use crate::error::FemError;
@@ -36,19 +37,29 @@ pub struct SolverOptions {
 
 /// Fill-reducing ordering of the node graph for the Cholesky factorization.
 ///
-/// AMD is the default: on the plate-with-hole meshes (n = 64, 1 thread) the nested dissection
-/// gives 25 % fewer factor flops for Q9/Q4 (7.9e9 against 10.5e9) but a numeric factorization
-/// only ~6 % faster (its large separator fronts run no faster in faer's supernodal kernel than
+/// On the plate-with-hole meshes (n = 64, 1 thread) the nested dissection gives 25 % fewer
+/// factor flops for Q9/Q4 than AMD (7.9e9 against 10.5e9) but a numeric factorization only
+/// ~6 % faster (its large separator fronts run no faster in faer's supernodal kernel than
 /// AMD's smaller ones), 7 % more flops for T6/T3, and costs ~0.15 s more to compute
-/// (`ordering::BlockGraph::nested_dissection`), so it gains nothing in total.
+/// (`ordering::BlockGraph::nested_dissection`), so it gains nothing in total. The split
+/// (the top-level separator, each part ordered by AMD and factorized by itself, both at once
+/// on two threads: [`schur`]) is what the default takes for large systems.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FillOrdering {
-    /// Approximate minimum degree on the node graph.
+    /// [`Self::Split`] from [`SPLIT_MIN_DOFS`] free DOFs on, [`Self::Amd`] below.
     #[default]
+    Auto,
+    /// Approximate minimum degree on the node graph.
     Amd,
     /// Geometric nested dissection of the node graph, AMD on its leaves.
     NestedDissection,
+    /// The top-level separator of the nested dissection, AMD on both parts, the two parts
+    /// factorized independently and the separator's Schur complement densely.
+    Split,
 }
+
+/// Free DOFs from which [`FillOrdering::Auto`] splits the factorization.
+pub const SPLIT_MIN_DOFS: usize = 20_000;
 
 impl Default for SolverOptions {
     fn default() -> Self {
@@ -292,19 +303,44 @@ impl<'a, M: Material> Solver<'a, M> {
                 cp.push(ci.len());
             }
             let g = ordering::BlockGraph::from_cliques(&block, &cp, &ci);
-            let order = match ordering {
-                FillOrdering::Amd => g.amd(),
-                FillOrdering::NestedDissection => g.nested_dissection(&bx, linear::ND_LEAF),
-            }
-            .map_err(|e| FemError::Input(format!("fill-reducing ordering: {e:?}")))?;
+            let fail = |e| FemError::Input(format!("fill-reducing ordering: {e:?}"));
+            let ordering = match ordering {
+                FillOrdering::Auto if model.n_free >= SPLIT_MIN_DOFS => FillOrdering::Split,
+                FillOrdering::Auto => FillOrdering::Amd,
+                o => o,
+            };
+            let (order, split) = match ordering {
+                FillOrdering::Split => match g.bisection(&bx, usize::MAX).map_err(fail)? {
+                    Some(b) => {
+                        // The parts' DOFs: the unknowns of their blocks.
+                        let dofs = |blocks: &[usize]| -> usize {
+                            blocks.iter().map(|&b| g.start[b + 1] - g.start[b]).sum()
+                        };
+                        let n_a = dofs(&b.order[..b.n_a]);
+                        let n_b = dofs(&b.order[b.n_a..b.n_a + b.n_b]);
+                        (b.order, Some((n_a, n_b)))
+                    }
+                    None => (g.amd().map_err(fail)?, None),
+                },
+                FillOrdering::NestedDissection => (
+                    g.nested_dissection(&bx, linear::ND_LEAF).map_err(fail)?,
+                    None,
+                ),
+                _ => (g.amd().map_err(fail)?, None),
+            };
             let (fwd, inv) = g.expand(&order);
             let ordering_s = t0.elapsed().as_secs_f64();
             let t1 = std::time::Instant::now();
             let pattern = Pattern::new(model, Some(&fwd));
             let pattern_s = t1.elapsed().as_secs_f64();
-            let lin =
-                LinearSolver::cholesky_ordered(&pattern.col_ptr, &pattern.row_idx, inv, ordering_s)
-                    .map_err(|e| FemError::Input(e.0))?;
+            let lin = LinearSolver::cholesky_ordered(
+                &pattern.col_ptr,
+                &pattern.row_idx,
+                inv,
+                ordering_s,
+                split,
+            )
+            .map_err(|e| FemError::Input(e.0))?;
             (pattern, lin, pattern_s)
         } else {
             let pattern = Pattern::new(model, None);

@@ -145,7 +145,61 @@ impl BlockGraph {
     ) -> Result<Vec<usize>, faer::sparse::FaerError> {
         let nb = self.len();
         assert_eq!(x.len(), nb, "one coordinate per block");
-        let mut nd = Dissection {
+        let mut nd = self.dissection(x, leaf);
+        let mut out = Vec::with_capacity(nb);
+        nd.order((0..nb).collect(), &mut out)?;
+        debug_assert_eq!(out.len(), nb);
+        Ok(out)
+    }
+}
+
+/// A one-level dissection of a block graph (position → block): `order` holds the blocks of
+/// part a (`order[..n_a]`), then of part b (`order[n_a..n_a + n_b]`), then the separator,
+/// which disconnects a from b. Each part is ordered by itself (AMD or nested dissection).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Bisection {
+    pub order: Vec<usize>,
+    pub n_a: usize,
+    pub n_b: usize,
+}
+
+impl BlockGraph {
+    /// The top-level separator of [`Self::nested_dissection`] with block coordinates `x`, the
+    /// two parts ordered independently (both at once on two threads) by nested dissection
+    /// with leaves of `leaf` blocks (`leaf` ≥ the part's size: AMD). None if no straight cut
+    /// splits the graph.
+    pub fn bisection(
+        &self,
+        x: &[[f64; 2]],
+        leaf: usize,
+    ) -> Result<Option<Bisection>, faer::sparse::FaerError> {
+        let nb = self.len();
+        assert_eq!(x.len(), nb, "one coordinate per block");
+        let mut nd = self.dissection(x, leaf);
+        let Some((a, b, sep)) = nd.split(&(0..nb).collect::<Vec<_>>()) else {
+            return Ok(None);
+        };
+        // The parts' orderings only read the labels of their own part and of the separator
+        // (set by the split), so each works on its own copy of the state; B's labels start
+        // after any A could use, so no label is shared.
+        let mut nd_b = nd.clone();
+        nd_b.next_label += nb;
+        let (n_a, n_b) = (a.len(), b.len());
+        let mut order_a = Vec::with_capacity(n_a);
+        let mut order_b = Vec::with_capacity(n_b);
+        let (ra, rb) = rayon::join(|| nd.order(a, &mut order_a), || nd_b.order(b, &mut order_b));
+        ra?;
+        rb?;
+        let mut order = order_a;
+        order.append(&mut order_b);
+        order.extend_from_slice(&sep);
+        Ok(Some(Bisection { order, n_a, n_b }))
+    }
+
+    /// The recursion state of a dissection of this graph.
+    fn dissection<'a>(&'a self, x: &'a [[f64; 2]], leaf: usize) -> Dissection<'a> {
+        let nb = self.len();
+        Dissection {
             ptr: &self.ptr,
             idx: &self.idx,
             x,
@@ -161,11 +215,7 @@ impl BlockGraph {
                 })
                 .collect(),
             next_label: 0,
-        };
-        let mut out = Vec::with_capacity(nb);
-        nd.order((0..nb).collect(), &mut out)?;
-        debug_assert_eq!(out.len(), nb);
-        Ok(out)
+        }
     }
 }
 
@@ -253,6 +303,7 @@ fn block_members(block: &[usize]) -> (Vec<usize>, Vec<usize>) {
 }
 
 /// The recursion state of [`BlockGraph::nested_dissection`].
+#[derive(Clone)]
 struct Dissection<'a> {
     ptr: &'a [usize],
     idx: &'a [usize],
@@ -270,19 +321,38 @@ struct Dissection<'a> {
 /// Number of cut directions, spread evenly over 180°.
 const N_DIRECTIONS: usize = 16;
 
+/// One level of a nested dissection: the parts a and b that the separator disconnects.
+type Split = (Vec<usize>, Vec<usize>, Vec<usize>);
+
 impl Dissection<'_> {
     fn order(
         &mut self,
         set: Vec<usize>,
         out: &mut Vec<usize>,
     ) -> Result<(), faer::sparse::FaerError> {
-        let n = set.len();
-        if n <= self.leaf {
+        if set.len() <= self.leaf {
             return self.leaf_order(&set, out);
         }
+        match self.split(&set) {
+            // No separator splits this subgraph (e.g. a clique): one leaf.
+            None => self.leaf_order(&set, out),
+            Some((a, b, sep)) => {
+                drop(set);
+                self.order(a, out)?;
+                self.order(b, out)?;
+                out.extend_from_slice(&sep);
+                Ok(())
+            }
+        }
+    }
+
+    /// The best straight-cut separator of the subgraph `set` (module doc): the parts below
+    /// and above the cut and the separator, or None if no cut splits it.
+    fn split(&mut self, set: &[usize]) -> Option<Split> {
+        let n = set.len();
         let lab = self.next_label;
         self.next_label += 1;
-        for &v in &set {
+        for &v in set {
             self.label[v] = lab;
         }
         // Coordinates and reaches of the set, contiguous (the cut search reads them often).
@@ -360,14 +430,9 @@ impl Dissection<'_> {
             }
         }
         if a.is_empty() || b.is_empty() {
-            // No separator splits this subgraph (e.g. a clique): one leaf.
-            return self.leaf_order(&set, out);
+            return None;
         }
-        drop((set, xs, reach, keys, sorted));
-        self.order(a, out)?;
-        self.order(b, out)?;
-        out.extend_from_slice(&sep);
-        Ok(())
+        Some((a, b, sep))
     }
 
     /// Whether `v` (of subgraph `lab`, on the side `up` of the cut x · dir = `cut`: up means
@@ -541,5 +606,49 @@ mod tests {
         let block: Vec<usize> = (0..n).collect();
         let g = BlockGraph::new(n, &ptr, &idx, &block);
         assert_eq!(g.nested_dissection(&x, 64).unwrap(), g.amd().unwrap());
+    }
+
+    /// The bisection of an m × m grid: a permutation with a separator of at most a grid line,
+    /// balanced parts and no edge between them; the same order on one and two threads.
+    #[test]
+    fn bisection_separates_two_balanced_parts() {
+        let m = 60;
+        let (ptr, idx, x) = grid(m);
+        let n = m * m;
+        let block: Vec<usize> = (0..n).collect();
+        let g = BlockGraph::new(n, &ptr, &idx, &block);
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| g.bisection(&x, usize::MAX).unwrap().expect("a grid splits"))
+        };
+        let b = run(2);
+        assert_eq!(b, run(1));
+        let mut part = vec![usize::MAX; n];
+        for (k, &v) in b.order.iter().enumerate() {
+            assert_eq!(part[v], usize::MAX, "vertex {v} ordered twice");
+            part[v] = if k < b.n_a {
+                0
+            } else if k < b.n_a + b.n_b {
+                1
+            } else {
+                2
+            };
+        }
+        let sep = n - b.n_a - b.n_b;
+        // A straight cut's separator: at most a grid line (a diagonal cut off the median
+        // can be shorter), with neither part below a fifth of the grid.
+        assert!(sep > 0 && sep <= m, "separator of {sep}");
+        assert!(5 * b.n_a.min(b.n_b) >= n, "balance: {} / {}", b.n_a, b.n_b);
+        for v in 0..n {
+            for &w in &idx[ptr[v]..ptr[v + 1]] {
+                assert!(
+                    !(part[v] == 0 && part[w] == 1),
+                    "edge {v}–{w} joins the parts"
+                );
+            }
+        }
     }
 }
