@@ -3,6 +3,7 @@
 
     fem_vs_dolfinx.py dolfinx ELEMENT VARIANT REPEAT MESH...   -> one JSON line per mesh
     fem_vs_dolfinx.py dolfinx-cholesky ELEMENT VARIANT REPEAT MESH...  (MUMPS LDL^T)
+    mpirun -n 2 fem_vs_dolfinx.py dolfinx[-cholesky] ...   (the same on 2 MPI processes)
     fem_vs_dolfinx.py report FEDEM.jsonl DOLFINX.jsonl OUT_PREFIX
 
 The reference is dolfinx's usual direct solve (preonly + MUMPS LU); the same problem with
@@ -50,6 +51,7 @@ def scf_exact(element):
 
 
 def run_dolfinx(element, variant, repeat, meshes, factor="lu"):
+    from mpi4py import MPI
     from cosserat_ref import ELEMENTS, Problem, material
     from plate_hole import HoleField
     _, _, pphi = ELEMENTS[element]
@@ -86,12 +88,22 @@ def run_dolfinx(element, variant, repeat, meshes, factor="lu"):
             times.append(t["assemble_s"] + t["solve_s"])
             asm.append(t["assemble_s"])
             sol.append(t["solve_s"])
-        scf = pr.stress_at_node((0.0, a), (0, 0))[0]
+        comm = pr.mesh.comm
+        # The SCF recovery averages over the cells at the node; under MPI each process
+        # holds some (or none) of them as owned cells, so the sums are combined.
+        mean, count = pr.stress_at_node((0.0, a), (0, 0))
+        total = comm.allreduce(mean * count)
+        count = comm.allreduce(count)
+        a = comm.allreduce(a, op=MPI.MIN)
+        scf = total / count
+        # A process's timers stop at the closing barrier: its times are the run's.
+        if comm.rank != 0:
+            continue
         print(json.dumps({"mesh": path, "element": element, "dofs": pr.timing["dofs"],
                           "median_s": float(np.median(times)), "min_s": float(min(times)),
                           "max_s": float(max(times)), "assemble_s": float(np.median(asm)),
                           "solve_s": float(np.median(sol)), "jit_s_first_run_excluded": True,
-                          "factor": factor,
+                          "factor": factor, "processes": comm.size,
                           "scf": scf}), flush=True)
 
 
@@ -103,6 +115,8 @@ def report(fedem_path, dolfinx_path, prefix):
     for line in open(dolfinx_path):
         r = json.loads(line)
         key = "dolfinx_chol" if r.get("factor") == "cholesky" else "dolfinx"
+        if r.get("processes", 1) > 1:
+            key += "_mpi"
         rows.setdefault((r["element"], r["mesh"]), {})[key] = r
     lines = ["Wall times: median (min) of the repeats, seconds; ratio = fedem / dolfinx (median to median, min to min). "
              "dolfinx: MUMPS LU (its usual direct solve); dolfinx chol.: MUMPS LDLᵀ of the SPD matrix; ratio chol. = fedem 1 thread / dolfinx chol.", "",
@@ -112,6 +126,10 @@ def report(fedem_path, dolfinx_path, prefix):
               "fedem: pattern + scatter maps | ordering + symbolic | assembly (+ checks, residual) | numeric Cholesky | solve; factor entries and flops (ordering in brackets).", "",
               "| element | mesh | dolfinx assembly | dolfinx MUMPS | fedem pattern | fedem analysis | fedem assembly | fedem factor | fedem solve | factor nnz | factor flops |",
               "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    two = ["", "Two cores on both sides: fedem on 2 threads against dolfinx on 2 MPI processes "
+           "(`mpirun -n 2`, OPENBLAS_NUM_THREADS=1), MUMPS LU and LDLᵀ; median (min), seconds; ratio = fedem / dolfinx.", "",
+           "| element | mesh | dolfinx 2 proc. LU | dolfinx 2 proc. LDLᵀ | fedem 2 threads | ratio LU | ratio LDLᵀ |",
+           "|---|---|---:|---:|---:|---:|---:|"]
     series = {}
     for (element, mesh), r in sorted(rows.items(), key=lambda kv: (kv[0][0], kv[1]["dolfinx"]["dofs"])):
         d, f1, f2 = r["dolfinx"], r.get("fedem_1"), r.get("fedem_2")
@@ -128,13 +146,24 @@ def report(fedem_path, dolfinx_path, prefix):
         qc = f"{f1['median_s'] / dc['median_s']:.2f} ({f1['min_s'] / dc['min_s']:.2f})" if dc else "–"
         lines.append(f"| {element} | {os.path.basename(mesh)} | {d['dofs']} | {d['scf']:.6f} | {err:.2e} | "
                      f"{t(d)} | {tc} | {t(f1)} | {q(f1)} | {qc} | {t(f2)} | {q(f2)} | {model} |")
+        dm, dmc = r.get("dolfinx_mpi"), r.get("dolfinx_chol_mpi")
+        for x in (dm, dmc):
+            if x is not None and abs(x["scf"] - d["scf"]) > 1e-8 * abs(d["scf"]):
+                raise SystemExit(f"{mesh} {element}: dolfinx MPI SCF {x['scf']} != {d['scf']}")
+        if dm or dmc:
+            q2 = lambda x: f"{f2['median_s'] / x['median_s']:.2f} ({f2['min_s'] / x['min_s']:.2f})" if x else "–"
+            two.append(f"| {element} | {os.path.basename(mesh)} | {t(dm) if dm else '–'} | {t(dmc) if dmc else '–'} | "
+                       f"{t(f2)} | {q2(dm)} | {q2(dmc)} |")
         if "stages" in f1:
             st = f1["stages"]
             stages.append(f"| {element} | {os.path.basename(mesh)} | {d['assemble_s']:.4f} | {d['solve_s']:.4f} | "
                           f"{st['pattern_s']:.4f} | {st['analysis_s']:.4f} | {st['assembly_s']:.4f} | "
                           f"{st['factor_s']:.4f} | {st['solve_s']:.4f} | {f1['factor_nnz']} | "
                           f"{f1['factor_flops']:.3e} ({f1.get('ordering', '?')}) |")
-        s = series.setdefault(element, {"dofs": [], "err": [], "dolfinx": [], "dolfinx_chol": [], "fedem_1": [], "fedem_2": []})
+        s = series.setdefault(element, {"dofs": [], "err": [], "dolfinx": [], "dolfinx_chol": [], "dolfinx_mpi": [],
+                                        "dolfinx_chol_mpi": [], "fedem_1": [], "fedem_2": []})
+        s["dolfinx_mpi"].append(dm["median_s"] if dm else float("nan"))
+        s["dolfinx_chol_mpi"].append(dmc["median_s"] if dmc else float("nan"))
         s["dofs"].append(d["dofs"])
         s["err"].append(err)
         s["dolfinx"].append(d["median_s"])
@@ -145,7 +174,7 @@ def report(fedem_path, dolfinx_path, prefix):
     if os.path.exists(load):
         stages += ["", "Load average (1, 5, 15 min) before each mesh:", "", "```"]
         stages += [l.rstrip() for l in open(load)] + ["```"]
-    table = "\n".join(lines + stages)
+    table = "\n".join(lines + (two if len(two) > 4 else []) + stages)
     with open(prefix + ".md", "w") as f:
         f.write(table + "\n")
     with open(prefix + ".json", "w") as f:
@@ -162,8 +191,12 @@ def report(fedem_path, dolfinx_path, prefix):
     for element, s in series.items():
         for key, style, label in [("dolfinx", "o-", "dolfinx 0.5.2 (1 process, MUMPS LU)"),
                                   ("dolfinx_chol", "x-", "dolfinx 0.5.2 (1 process, MUMPS LDLᵀ)"),
+                                  ("dolfinx_mpi", "o-.", "dolfinx 0.5.2 (2 processes, MUMPS LU)"),
+                                  ("dolfinx_chol_mpi", "x-.", "dolfinx 0.5.2 (2 processes, MUMPS LDLᵀ)"),
                                   ("fedem_1", "s--", "fedem, 1 thread"),
                                   ("fedem_2", "^:", "fedem, 2 threads")]:
+            if all(np.isnan(s[key])):
+                continue
             ax[0].loglog(s["dofs"], s[key], style, label=f"{element} {label}")
             ax[1].loglog(s["err"], s[key], style, label=f"{element} {label}")
     ax[0].set_xlabel("DOFs")

@@ -202,7 +202,8 @@ class Problem:
     def facets(self, name):
         tag = self.msh_data.tag(name, 1)
         f = self.ft.indices[self.ft.values == tag]
-        if len(f) == 0:
+        # Under MPI a process may hold none of a group's facets; the group may not be empty.
+        if self.mesh.comm.allreduce(len(f)) == 0:
             raise SystemExit(f'physical group "{name}" has no facets in dolfinx\'s facet tags')
         return f
 
@@ -257,6 +258,8 @@ class Problem:
         self.a_form, self.L_form = fem.form(a), fem.form(L)
         jit = time.perf_counter() - t0
 
+        # Under MPI the timers start together (a no-op in one process).
+        self.mesh.comm.Barrier()
         t0 = time.perf_counter()
         A = assemble_matrix(self.a_form, bcs=self.bcs)
         A.assemble()
@@ -264,6 +267,7 @@ class Problem:
         apply_lifting(b, [self.a_form], bcs=[self.bcs])
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         set_bc(b, self.bcs)
+        self.mesh.comm.Barrier()
         t_asm = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -278,6 +282,7 @@ class Problem:
         self.w = fem.Function(self.W)
         ksp.solve(b, self.w.vector)
         self.w.x.scatter_forward()
+        self.mesh.comm.Barrier()
         t_solve = time.perf_counter() - t0
         reason = ksp.getConvergedReason()
         if reason < 0:
@@ -308,25 +313,31 @@ class Problem:
     def stress_at_node(self, point, component):
         """The recovery of results.scf: sigma[component] at the mesh node `point`, the mean
         over the cells that share the node of each cell's stress evaluated at that node."""
-        x = self.mesh.geometry.x[:, :2]
-        k = int(np.argmin(np.linalg.norm(x - np.asarray(point), axis=1)))
-        if np.linalg.norm(x[k] - point) > 1e-12 * self.size:
-            raise SystemExit(f"no mesh node at {point}")
-        dm = self.mesh.geometry.dofmap
-        ncells = self.mesh.topology.index_map(2).size_local
         cell, _, _ = ELEMENTS[self.element]
         # Reference vertices in basix order (the first entries of the geometry dofmap).
         verts = (np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]) if cell == "triangle"
                  else np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]))
         u, phi = self.split(self.w)
         i, j = component
+        # Compiled on every process (collective) before any returns.
         expr = fem.Expression(self.stress(u, phi)[i, j], verts)
+        x = self.mesh.geometry.x[:, :2]
+        k = int(np.argmin(np.linalg.norm(x - np.asarray(point), axis=1)))
+        parallel = self.mesh.comm.size > 1
+        if np.linalg.norm(x[k] - point) > 1e-12 * self.size:
+            if parallel:
+                return 0.0, 0  # the node is on another process
+            raise SystemExit(f"no mesh node at {point}")
+        dm = self.mesh.geometry.dofmap
+        ncells = self.mesh.topology.index_map(2).size_local
         vals = []
         for c in range(ncells):
             links = list(dm.links(c))
             if k in links[:len(verts)]:
                 vals.append(expr.eval(np.array([c], dtype=np.int32))[0][links.index(k)])
         if not vals:
+            if parallel:
+                return 0.0, 0  # its cells are owned by another process
             raise SystemExit(f"the node at {point} is not a vertex of any cell")
         return float(np.mean(vals)), len(vals)
 
