@@ -58,8 +58,11 @@ pub enum FillOrdering {
     Split,
 }
 
-/// Free DOFs from which [`FillOrdering::Auto`] splits the factorization.
-pub const SPLIT_MIN_DOFS: usize = 20_000;
+/// Free DOFs from which [`FillOrdering::Auto`] splits the factorization. Measured on the hole
+/// meshes on 2 threads (medians of 21–41 repeats): at 3.7k DOFs the split and AMD take the same
+/// time (9.5 ms), at 14k the split is faster (Q9/Q4 38–42 ms against 44–46, T6/T3 35 against
+/// 49).
+pub const SPLIT_MIN_DOFS: usize = 10_000;
 
 impl Default for SolverOptions {
     fn default() -> Self {
