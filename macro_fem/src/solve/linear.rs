@@ -147,17 +147,7 @@ impl LinearSolver {
             )
             .map_err(fail)?;
             stats = Some(FactorStats::of(&s));
-            let req = s
-                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
-                .or(s.solve_in_place_scratch::<f64>(1, Par::Seq));
-            let values = vec![0.0; s.len_val()];
-            (
-                Kind::Llt {
-                    symbolic: s,
-                    values,
-                },
-                req,
-            )
+            llt(s)
         } else {
             let params = lu::LuSymbolicParams {
                 supernodal_flop_ratio_threshold: LU_SUPERNODAL_THRESHOLD,
@@ -216,18 +206,8 @@ impl LinearSolver {
             None => {
                 let s = symbolic_lower(n, col_ptr, None, row_idx, Default::default())?;
                 let stats = FactorStats::of(&s);
-                let req = s
-                    .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
-                    .or(s.solve_in_place_scratch::<f64>(1, Par::Seq));
-                let values = vec![0.0; s.len_val()];
-                (
-                    Kind::Llt {
-                        symbolic: s,
-                        values,
-                    },
-                    stats,
-                    req,
-                )
+                let (kind, req) = llt(s);
+                (kind, stats, req)
             }
         };
         Ok(LinearSolver {
@@ -321,6 +301,16 @@ impl LinearSolver {
         }
         self.solve_s += t0.elapsed().as_secs_f64();
     }
+}
+
+/// A Cholesky factorization of the analysed `symbolic` (its values still to be computed) and
+/// the scratch space of its factorization and solves.
+fn llt(symbolic: SymbolicCholesky<usize>) -> (Kind, StackReq) {
+    let req = symbolic
+        .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+        .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+    let values = vec![0.0; symbolic.len_val()];
+    (Kind::Llt { symbolic, values }, req)
 }
 
 /// The triangular solves of a factorization, in its own numbering.

@@ -519,6 +519,28 @@ mod tests {
         (pos, n_a, n_b)
     }
 
+    /// The grid system of [`grid`] in the split order of [`split_order`]: (n, pos, n_a, n_b)
+    /// and the lower triangle (col_ptr, row_idx, values).
+    #[allow(clippy::type_complexity)]
+    fn system(
+        nx: usize,
+        ny: usize,
+        mid: usize,
+    ) -> (
+        usize,
+        Vec<usize>,
+        usize,
+        usize,
+        Vec<usize>,
+        Vec<usize>,
+        Vec<f64>,
+    ) {
+        let n = 2 * nx * ny;
+        let (pos, n_a, n_b) = split_order(nx, ny, mid);
+        let (ptr, idx, val) = lower(n, &grid(nx, ny), &pos);
+        (n, pos, n_a, n_b, ptr, idx, val)
+    }
+
     fn solve(
         ptr: &[usize],
         idx: &[usize],
@@ -539,11 +561,7 @@ mod tests {
     /// two threads.
     #[test]
     fn split_cholesky_solves_like_the_single_factorization_on_any_thread_count() {
-        let (nx, ny, mid) = (23, 17, 9);
-        let n = 2 * nx * ny;
-        let t = grid(nx, ny);
-        let (pos, n_a, n_b) = split_order(nx, ny, mid);
-        let (ptr, idx, val) = lower(n, &t, &pos);
+        let (n, pos, n_a, n_b, ptr, idx, val) = system(23, 17, 9);
         // The right-hand side in the caller's numbering.
         let b: Vec<f64> = (0..n).map(|i| (0.37 * i as f64).sin() + 0.1).collect();
         let single = solve(&ptr, &idx, &val, &pos, None, &b);
@@ -604,11 +622,7 @@ mod tests {
     /// an indefinite matrix at the factorization.
     #[test]
     fn split_cholesky_refuses_a_coupled_split_and_an_indefinite_matrix() {
-        let (nx, ny, mid) = (11, 7, 5);
-        let n = 2 * nx * ny;
-        let t = grid(nx, ny);
-        let (pos, n_a, n_b) = split_order(nx, ny, mid);
-        let (ptr, idx, val) = lower(n, &t, &pos);
+        let (n, pos, n_a, n_b, ptr, idx, val) = system(11, 7, 5);
         // Half the separator counted to B: B's first unknowns are no longer separated from A.
         let m = n - n_a - n_b;
         let e =
