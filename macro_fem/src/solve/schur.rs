@@ -642,7 +642,10 @@ mod tests {
         let (nx, ny) = (6, 5);
         let half = 2 * nx * ny;
         let mut t = grid(nx, ny);
-        let second: Vec<_> = t.iter().map(|&(i, j, v)| (i + half, j + half, 2.0 * v)).collect();
+        let second: Vec<_> = t
+            .iter()
+            .map(|&(i, j, v)| (i + half, j + half, 2.0 * v))
+            .collect();
         t.extend(second);
         let n = 2 * half;
         let pos: Vec<usize> = (0..n).collect();
@@ -650,7 +653,10 @@ mod tests {
         let b: Vec<f64> = (0..n).map(|i| (0.7 * i as f64).cos()).collect();
         let single = solve(&ptr, &idx, &val, &pos, None, &b);
         let split = solve(&ptr, &idx, &val, &pos, Some((half, half)), &b);
-        let diff = single.iter().zip(&split).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let diff = single
+            .iter()
+            .zip(&split)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         assert!(diff < 1e-12, "{diff:e}");
     }
 }
