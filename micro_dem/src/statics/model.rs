@@ -837,6 +837,15 @@ impl StaticModel {
         }
     }
 
+    /// Whether an assembly with the bonds `broken[k]` removed can produce a tangent outside the
+    /// beams' pattern: an intact interface, or a contact law and a candidate pair that no intact
+    /// bond holds (the pairs [`Self::assemble`] tests for contact). No geometry is evaluated.
+    pub fn may_couple_beyond_beams(&self, broken: &[bool]) -> bool {
+        let nb = self.bonds.len();
+        (0..self.interfaces.len()).any(|k| !broken[nb + k])
+            || self.law.is_some() && self.pairs.iter().any(|p| p.bond.is_none_or(|k| broken[k]))
+    }
+
     /// Number of contacts in action at `q` with the bonds `broken[k]` removed (the contacts of
     /// [`Self::assemble`], without their forces).
     pub fn contacts_in_action(&self, q: &[f64], broken: &[bool]) -> usize {

@@ -345,6 +345,8 @@ pub struct Workspace {
     /// the broken set only, like the factorization).
     held_condensed: Option<Condensed>,
     pub(crate) elements: Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
+    /// The element calls of the last sparse-or-dense assembly.
+    record: Record,
     /// Dynamic relaxation: masses, velocities, previous residual.
     pub(crate) mass: Vec<f64>,
     pub(crate) vel: Vec<f64>,
@@ -393,6 +395,7 @@ impl Workspace {
             rhs_m: Mat::zeros(0, 0),
             held_condensed: None,
             elements: Vec::new(),
+            record: Record::default(),
             mass: vec![0.0; n],
             vel: vec![0.0; n],
             r_old: vec![0.0; n],
@@ -847,6 +850,7 @@ fn assemble_system(
     }
     ws.forget_factorization();
     if cons.is_none()
+        && !model.may_couple_beyond_beams(broken)
         && let (Some(p), Some(m)) = (ws.pattern.as_deref(), ws.sparse.as_mut())
     {
         m.a.fill(0.0);
@@ -857,13 +861,80 @@ fn assemble_system(
             contact: false,
         };
         let st = model.assemble(q, broken, history, true, &mut sink);
-        if !sink.contact {
-            return (st, Held::Sparse);
-        }
-        ws.r.fill(0.0);
+        debug_assert!(!sink.contact);
+        return (st, Held::Sparse);
+    }
+    if cons.is_none() && ws.pattern.is_some() && ws.sparse.is_some() {
+        // Whether the tangent fits the sparse bond pattern is known only once the contacts
+        // have been evaluated, and they are most of an assembly's cost: the elements are
+        // evaluated once into a record and replayed into the target, call for call, so that
+        // the sums are those of a direct assembly, bitwise.
+        let mut record = std::mem::take(&mut ws.record);
+        record.calls.clear();
+        record.contact = false;
+        let st = model.assemble(q, broken, history, true, &mut record);
+        let held = match (ws.pattern.as_deref(), ws.sparse.as_mut()) {
+            (Some(p), Some(m)) if !record.contact => {
+                m.a.fill(0.0);
+                record.replay(&mut SparseSink {
+                    r: &mut ws.r,
+                    p,
+                    m,
+                    contact: false,
+                });
+                Held::Sparse
+            }
+            _ => {
+                let nf = pres.free().len();
+                let n = nf + ws.k;
+                let lu = ws.lu.get_or_insert_with(|| DenseLu::new(n));
+                lu.a.fill(0.0);
+                record.replay(&mut TangentSink {
+                    r: &mut ws.r,
+                    k: Some(lu.a.as_mut().submatrix_mut(0, 0, nf, nf)),
+                    pres,
+                });
+                Held::Dense
+            }
+        };
+        ws.record = record;
+        return (st, held);
     }
     let st = assemble_dense(model, q, broken, history, pres, cons, ws, false);
     (st, Held::Dense)
+}
+
+/// One [`Sink::element`] call: kind, DOFs, forces, tangent.
+type RecordedCall = (ElementKind, [usize; 6], [f64; 6], Option<Matrix6<f64>>);
+
+/// The element calls of one assembly, in order, to be replayed into the sink that the
+/// presence of a contact tangent selects ([`assemble_system`]).
+#[derive(Debug, Default)]
+pub(crate) struct Record {
+    calls: Vec<RecordedCall>,
+    /// A contact or interface tangent was recorded (not in the bond pattern).
+    contact: bool,
+}
+
+impl Sink for Record {
+    fn element(
+        &mut self,
+        kind: ElementKind,
+        dofs: &[usize; 6],
+        r: &[f64; 6],
+        k: Option<&Matrix6<f64>>,
+    ) {
+        self.contact |= k.is_some() && !matches!(kind, ElementKind::Beam(_));
+        self.calls.push((kind, *dofs, *r, k.copied()));
+    }
+}
+
+impl Record {
+    fn replay(&self, sink: &mut impl Sink) {
+        for (kind, dofs, r, k) in &self.calls {
+            sink.element(*kind, dofs, r, k.as_ref());
+        }
+    }
 }
 
 /// The tangent at `q` into the dense matrix (with the constraint rows), the forces into `ws.r`
@@ -1305,5 +1376,124 @@ fn fill_dense(
                 a[(col, nf + i)] = -c[(i, d)];
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bond::beam::BeamMaterial;
+    use crate::geometry::{Polygon, Vec2};
+    use crate::statics::model::{BondKinematics, StaticsParams};
+
+    /// A 2 × 2 block of unit squares, beams along the bottom row, the left column and the top
+    /// row; the right column's pair (1, 3) touches by contact only. Particle 0 is prescribed.
+    fn block() -> (StaticModel, Prescribed) {
+        let sq = |x: f64, y: f64| {
+            Polygon::rectangle(Vec2::new(x, y), Vec2::new(x + 1.0, y + 1.0)).unwrap()
+        };
+        let polys = [sq(0.0, 0.0), sq(1.0, 0.0), sq(0.0, 1.0), sq(1.0, 1.0)];
+        let params = StaticsParams {
+            beam: Some(BeamMaterial::from_young(1000.0)),
+            contact_stiffness: Some(100.0),
+            kinematics: BondKinematics::Linear,
+        };
+        let bonds = [(0, 1, 1.0), (0, 2, 1.0), (2, 3, 1.0)];
+        let m = StaticModel::new(&polys, &bonds, params).unwrap();
+        (m, Prescribed::particles(4, &[0]))
+    }
+
+    /// The single recorded assembly of [`assemble_system`] fills the sparse bond-pattern matrix
+    /// when no contact acts and the dense one when one does, each bitwise as a direct assembly
+    /// into that matrix would.
+    #[test]
+    fn recorded_assembly_equals_direct_assembly_bitwise() {
+        let (m, pres) = block();
+        let broken = vec![false; m.bonds().len()];
+        // Apart: no contact in action. Pressed together (3 moved down onto 1, and turned):
+        // the contact acts.
+        let apart = vec![
+            0.0, 0.0, 0.0, 1e-3, 2e-4, 1e-4, 0.0, 0.0, 0.0, 3e-4, 1e-2, 0.0,
+        ];
+        let pressed = vec![
+            0.0, 0.0, 0.0, 1e-3, 2e-4, 1e-4, 0.0, 0.0, 0.0, 3e-4, -1e-2, 2e-3,
+        ];
+        for (q, contact) in [(apart, false), (pressed, true)] {
+            let mut ws = Workspace::new(&m, &pres, 0);
+            assert!(ws.sparse.is_some(), "the block has a bond pattern");
+            let (st, held) = assemble_system(&m, &q, &broken, &[], &pres, None, true, &mut ws);
+            assert_eq!(st.contacts > 0, contact);
+            let mut direct = Workspace::new(&m, &pres, 0);
+            if contact {
+                assert_eq!(held, Held::Dense);
+                let st_d = assemble_dense(&m, &q, &broken, &[], &pres, None, &mut direct, false);
+                assert_eq!(st, st_d);
+                let (a, b) = (&ws.lu.as_ref().unwrap().a, &direct.lu.as_ref().unwrap().a);
+                for i in 0..a.nrows() {
+                    for j in 0..a.ncols() {
+                        assert_eq!(a[(i, j)].to_bits(), b[(i, j)].to_bits(), "K[{i}, {j}]");
+                    }
+                }
+                assert!((0..a.nrows()).any(|i| a[(i, i)] != 0.0));
+            } else {
+                assert_eq!(held, Held::Sparse);
+                direct.r.fill(0.0);
+                let (p, sp) = (
+                    direct.pattern.clone().unwrap(),
+                    direct.sparse.as_mut().unwrap(),
+                );
+                sp.a.fill(0.0);
+                let mut sink = SparseSink {
+                    r: &mut direct.r,
+                    p: &p,
+                    m: sp,
+                    contact: false,
+                };
+                let st_d = m.assemble(&q, &broken, &[], true, &mut sink);
+                assert!(!sink.contact);
+                assert_eq!(st, st_d);
+                let (a, b) = (
+                    &ws.sparse.as_ref().unwrap().a,
+                    &direct.sparse.as_ref().unwrap().a,
+                );
+                assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()));
+                assert!(a.iter().any(|&x| x != 0.0));
+            }
+            assert!(
+                ws.r.iter()
+                    .zip(&direct.r)
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            );
+            assert!(ws.r.iter().any(|&x| x != 0.0));
+        }
+    }
+
+    /// Only a pair that no intact bond holds can come into contact: with its one pair bonded
+    /// a two-particle model assembles straight into the bond pattern, breaking the bond opens
+    /// the pair, and a model without a contact law never leaves the pattern.
+    #[test]
+    fn only_pairs_without_an_intact_bond_may_couple_beyond_the_beams() {
+        let (m, _) = block();
+        assert!(m.may_couple_beyond_beams(&vec![false; m.bonds().len()]));
+        let sq = |x: f64| Polygon::rectangle(Vec2::new(x, 0.0), Vec2::new(x + 1.0, 1.0)).unwrap();
+        let params = StaticsParams {
+            beam: Some(BeamMaterial::from_young(1000.0)),
+            contact_stiffness: Some(100.0),
+            kinematics: BondKinematics::Linear,
+        };
+        let pair = StaticModel::new(&[sq(0.0), sq(1.0)], &[(0, 1, 1.0)], params).unwrap();
+        assert_eq!(pair.contact_candidates().len(), 1);
+        assert!(!pair.may_couple_beyond_beams(&[false]));
+        assert!(pair.may_couple_beyond_beams(&[true]));
+        let without_contacts = StaticModel::new(
+            &[sq(0.0), sq(1.0)],
+            &[(0, 1, 1.0)],
+            StaticsParams {
+                contact_stiffness: None,
+                ..params
+            },
+        )
+        .unwrap();
+        assert!(!without_contacts.may_couple_beyond_beams(&[true]));
     }
 }
