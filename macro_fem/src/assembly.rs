@@ -2005,6 +2005,13 @@ pub fn assemble_with_modes<M: Material>(
             gram: vec![0.0; ngram],
         })
         .collect();
+    // Uneven elements one task each: rayon's adaptive ranges would keep, say, the damaged
+    // RVEs of a band together in one thread's range while the other thread runs dry.
+    let max_len = if material.uneven_elements() {
+        1
+    } else {
+        usize::MAX
+    };
     let mut start = 0;
     while start < ne {
         let end = (start + BLOCK).min(ne);
@@ -2020,6 +2027,7 @@ pub fn assemble_with_modes<M: Material>(
             .par_iter_mut()
             .zip(tr.par_chunks_mut(ngp))
             .enumerate()
+            .with_max_len(max_len)
             .for_each(|(i, (buf, ts))| {
                 let k = start + i;
                 buf.skipped = k > first_failure.load(AtomicOrdering::Relaxed);

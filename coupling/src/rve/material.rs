@@ -409,9 +409,13 @@ impl RveMaterial {
     /// states' output stresses are stale afterwards until the macro problem is re-equilibrated.
     pub fn break_pass(&self, states: &mut [RveState]) -> Result<BreakPass, MaterialError> {
         let t0 = std::time::Instant::now();
+        // In tasks of at most four points: the few points that break bonds lie together in
+        // the band, and rayon's adaptive ranges kept them in one thread's range (a pass of the
+        // default scene on two threads: 1.34 → 1.04 ms, 1.7 ms on one).
         let results: Vec<Result<(usize, bool), MaterialError>> = states
             .par_iter_mut()
             .enumerate()
+            .with_max_len(4)
             .map(|(k, st)| {
                 let t = std::time::Instant::now();
                 let r = self.break_point(k, st);
@@ -587,6 +591,13 @@ impl Material for RveMaterial {
             .filter(|s| s.config.broken.iter().any(|b| *b))
             .count()
             >= 2
+    }
+
+    /// A damaged RVE is a Newton solve, an intact one a matrix product: in the default scene
+    /// one element task each takes a step on two threads from 20.8 to 19.3 ms (1 thread:
+    /// 32.4 ms), against rayon's ranges that kept the band's elements in one thread's range.
+    fn uneven_elements(&self) -> bool {
+        true
     }
 
     fn history_names(&self) -> Vec<&'static str> {

@@ -286,6 +286,14 @@ pub trait Material: Send + Sync {
         false
     }
 
+    /// Whether one element may cost far more to evaluate than another (discrete RVEs, of which
+    /// the damaged ones are solved and the intact ones read from a cached linear response):
+    /// the assembly then hands out the elements one task each rather than in rayon's adaptive
+    /// ranges. The result is the same bit for bit.
+    fn uneven_elements(&self) -> bool {
+        false
+    }
+
     /// Names of the history scalars written to the Gauss-point output.
     fn history_names(&self) -> Vec<&'static str> {
         Vec::new()
