@@ -1389,18 +1389,24 @@ mod tests {
     /// A 2 × 2 block of unit squares, beams along the bottom row, the left column and the top
     /// row; the right column's pair (1, 3) touches by contact only. Particle 0 is prescribed.
     fn block() -> (StaticModel, Prescribed) {
-        let sq = |x: f64, y: f64| {
-            Polygon::rectangle(Vec2::new(x, y), Vec2::new(x + 1.0, y + 1.0)).unwrap()
-        };
         let polys = [sq(0.0, 0.0), sq(1.0, 0.0), sq(0.0, 1.0), sq(1.0, 1.0)];
-        let params = StaticsParams {
+        let bonds = [(0, 1, 1.0), (0, 2, 1.0), (2, 3, 1.0)];
+        let m = StaticModel::new(&polys, &bonds, params()).unwrap();
+        (m, Prescribed::particles(4, &[0]))
+    }
+
+    /// The unit square with its lower left corner at (x, y).
+    fn sq(x: f64, y: f64) -> Polygon {
+        Polygon::rectangle(Vec2::new(x, y), Vec2::new(x + 1.0, y + 1.0)).unwrap()
+    }
+
+    /// Beams of E_b = 1000 and contacts of E_p = 100, linear kinematics.
+    fn params() -> StaticsParams {
+        StaticsParams {
             beam: Some(BeamMaterial::from_young(1000.0)),
             contact_stiffness: Some(100.0),
             kinematics: BondKinematics::Linear,
-        };
-        let bonds = [(0, 1, 1.0), (0, 2, 1.0), (2, 3, 1.0)];
-        let m = StaticModel::new(&polys, &bonds, params).unwrap();
-        (m, Prescribed::particles(4, &[0]))
+        }
     }
 
     /// The single recorded assembly of [`assemble_system`] fills the sparse bond-pattern matrix
@@ -1475,22 +1481,17 @@ mod tests {
     fn only_pairs_without_an_intact_bond_may_couple_beyond_the_beams() {
         let (m, _) = block();
         assert!(m.may_couple_beyond_beams(&vec![false; m.bonds().len()]));
-        let sq = |x: f64| Polygon::rectangle(Vec2::new(x, 0.0), Vec2::new(x + 1.0, 1.0)).unwrap();
-        let params = StaticsParams {
-            beam: Some(BeamMaterial::from_young(1000.0)),
-            contact_stiffness: Some(100.0),
-            kinematics: BondKinematics::Linear,
-        };
-        let pair = StaticModel::new(&[sq(0.0), sq(1.0)], &[(0, 1, 1.0)], params).unwrap();
+        let pair =
+            StaticModel::new(&[sq(0.0, 0.0), sq(1.0, 0.0)], &[(0, 1, 1.0)], params()).unwrap();
         assert_eq!(pair.contact_candidates().len(), 1);
         assert!(!pair.may_couple_beyond_beams(&[false]));
         assert!(pair.may_couple_beyond_beams(&[true]));
         let without_contacts = StaticModel::new(
-            &[sq(0.0), sq(1.0)],
+            &[sq(0.0, 0.0), sq(1.0, 0.0)],
             &[(0, 1, 1.0)],
             StaticsParams {
                 contact_stiffness: None,
-                ..params
+                ..params()
             },
         )
         .unwrap();
