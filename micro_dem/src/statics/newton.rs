@@ -683,7 +683,22 @@ fn unbalanced(
     gram: &Gram,
     ws: &mut Workspace,
 ) -> (AssemblyStats, f64, f64) {
-    let st = internal_forces(model, q, broken, history, pres, &mut ws.r);
+    // Through the record when the next assembly would take its elements from one: an
+    // accepted trial is the next iterate (whose assembly then reuses the record) and a
+    // converged one the state that is condensed ([`condense`]). The forces are bitwise those
+    // of [`internal_forces`].
+    let st = if recorded(model, broken, cons, ws) {
+        ws.record.evaluate(model, q, broken, history);
+        ws.r.fill(0.0);
+        ws.record.replay(&mut TangentSink {
+            r: &mut ws.r,
+            k: None,
+            pres,
+        });
+        ws.record.stats
+    } else {
+        internal_forces(model, q, broken, history, pres, &mut ws.r)
+    };
     ws.r_old.copy_from_slice(&ws.r);
     gram.project(cons, pres, &mut ws.r, &mut ws.lambda);
     let (mx, n2) = residual_norms(&ws.r, pres, model.length_scale());
@@ -835,6 +850,14 @@ fn assemble_system(
 ) -> (AssemblyStats, Held) {
     ws.r.fill(0.0);
     if !with_k {
+        if recorded(model, broken, cons, ws) && ws.record.holds(model, q, broken, history) {
+            ws.record.replay(&mut TangentSink {
+                r: &mut ws.r,
+                k: None,
+                pres,
+            });
+            return (ws.record.stats, Held::Nothing);
+        }
         let st = model.assemble(
             q,
             broken,
@@ -864,15 +887,14 @@ fn assemble_system(
         debug_assert!(!sink.contact);
         return (st, Held::Sparse);
     }
-    if cons.is_none() && ws.pattern.is_some() && ws.sparse.is_some() {
+    if recorded(model, broken, cons, ws) {
         // Whether the tangent fits the sparse bond pattern is known only once the contacts
         // have been evaluated, and they are most of an assembly's cost: the elements are
-        // evaluated once into a record and replayed into the target, call for call, so that
-        // the sums are those of a direct assembly, bitwise.
+        // evaluated once into a record (or taken from the one the line search left at this
+        // `q`) and replayed into the target, call for call, so that the sums are those of a
+        // direct assembly, bitwise.
         let mut record = std::mem::take(&mut ws.record);
-        record.calls.clear();
-        record.contact = false;
-        let st = model.assemble(q, broken, history, true, &mut record);
+        let st = record.evaluate(model, q, broken, history);
         let held = match (ws.pattern.as_deref(), ws.sparse.as_mut()) {
             (Some(p), Some(m)) if !record.contact => {
                 m.a.fill(0.0);
@@ -914,6 +936,29 @@ pub(crate) struct Record {
     calls: Vec<RecordedCall>,
     /// A contact or interface tangent was recorded (not in the bond pattern).
     contact: bool,
+    /// The totals of the recorded assembly.
+    stats: AssemblyStats,
+    /// What it was evaluated at: the model's address, `q` (bit patterns), the broken set and
+    /// the interface history. The assembly is a function of these alone.
+    key: Option<RecordKey>,
+}
+
+/// The model's address, `q` as bit patterns, the broken set, the interface history.
+type RecordKey = (usize, Vec<u64>, Vec<bool>, Vec<IpState>);
+
+/// Whether [`assemble_system`] goes through the [`Record`]: no constraints, a bond pattern,
+/// and a model in which something other than a beam can act (else it assembles straight into
+/// the pattern).
+fn recorded(
+    model: &StaticModel,
+    broken: &[bool],
+    cons: Option<&Constraint<'_>>,
+    ws: &Workspace,
+) -> bool {
+    cons.is_none()
+        && ws.pattern.is_some()
+        && ws.sparse.is_some()
+        && model.may_couple_beyond_beams(broken)
 }
 
 impl Sink for Record {
@@ -930,6 +975,41 @@ impl Sink for Record {
 }
 
 impl Record {
+    /// Whether the record is of the assembly at exactly these inputs.
+    fn holds(&self, model: &StaticModel, q: &[f64], broken: &[bool], history: &[IpState]) -> bool {
+        self.key.as_ref().is_some_and(|(m, kq, kb, kh)| {
+            *m == std::ptr::from_ref(model) as usize
+                && kq.len() == q.len()
+                && kq.iter().zip(q).all(|(a, b)| *a == b.to_bits())
+                && kb.as_slice() == broken
+                && kh.as_slice() == history
+        })
+    }
+
+    /// Evaluates every element at the inputs, with its tangent, unless the record already
+    /// holds them; returns the assembly totals.
+    fn evaluate(
+        &mut self,
+        model: &StaticModel,
+        q: &[f64],
+        broken: &[bool],
+        history: &[IpState],
+    ) -> AssemblyStats {
+        if !self.holds(model, q, broken, history) {
+            self.calls.clear();
+            self.contact = false;
+            self.key = None;
+            self.stats = model.assemble(q, broken, history, true, self);
+            self.key = Some((
+                std::ptr::from_ref(model) as usize,
+                q.iter().map(|x| x.to_bits()).collect(),
+                broken.to_vec(),
+                history.to_vec(),
+            ));
+        }
+        self.stats
+    }
+
     fn replay(&self, sink: &mut impl Sink) {
         for (kind, dofs, r, k) in &self.calls {
             sink.element(*kind, dofs, r, k.as_ref());
@@ -1193,12 +1273,25 @@ pub fn condense(
         }
     }
     ws.elements.clear();
-    let mut collect = Collect {
-        list: &mut ws.elements,
-        contacts: 0,
+    let contacts = if ws.record.holds(model, q, broken, history) {
+        // The equilibrium solve's last evaluation was at this state: the same elements in
+        // the same order, bitwise.
+        let mut contacts = 0;
+        for (kind, dofs, _, k) in &ws.record.calls {
+            if let Some(k) = k {
+                ws.elements.push((*kind, *dofs, *k));
+                contacts += usize::from(!kind.is_cohesive());
+            }
+        }
+        contacts
+    } else {
+        let mut collect = Collect {
+            list: &mut ws.elements,
+            contacts: 0,
+        };
+        model.assemble(q, broken, history, true, &mut collect);
+        collect.contacts
     };
-    model.assemble(q, broken, history, true, &mut collect);
-    let contacts = collect.contacts;
     let mut regularized = false;
     if !(contacts == 0 && ws.holds_linear(model, broken)) {
         // Refill from the element list (the same elements in the same order as an assembly).
@@ -1496,5 +1589,97 @@ mod tests {
         )
         .unwrap();
         assert!(!without_contacts.may_couple_beyond_beams(&[true]));
+    }
+
+    /// The record that the equilibrium solve leaves at its solution is what [`condense`] takes
+    /// its elements from: the condensation equals, bitwise, that of a fresh workspace, which
+    /// assembles the state itself; and the forces replayed from a record are bitwise those of
+    /// [`internal_forces`].
+    #[test]
+    fn condensation_from_the_solves_record_equals_a_fresh_assembly_bitwise() {
+        let (m, _) = block();
+        let broken = vec![false; m.bonds().len()];
+        // Particles 0 and 3 prescribed, 3 pressed down onto 1 and turned: the contact acts.
+        let pres = Prescribed::particles(4, &[0, 3]);
+        let mut q = vec![0.0; 12];
+        q[9] = 3e-4;
+        q[10] = -1e-2;
+        q[11] = 2e-3;
+        let mut ws = Workspace::new(&m, &pres, 0);
+        let rep = equilibrate(
+            &m,
+            &mut q,
+            &broken,
+            &[],
+            &pres,
+            None,
+            &NewtonOptions::default(),
+            &mut ws,
+        )
+        .unwrap();
+        assert!(rep.stats.contacts > 0 && rep.iterations > 0);
+        assert!(
+            ws.record.holds(&m, &q, &broken, &[]),
+            "the solve's last evaluation"
+        );
+        let mut forces = vec![0.0; 12];
+        internal_forces(&m, &q, &broken, &[], &pres, &mut forces);
+        let mut replayed = vec![0.0; 12];
+        ws.record.replay(&mut TangentSink {
+            r: &mut replayed,
+            k: None,
+            pres: &pres,
+        });
+        assert!(
+            forces
+                .iter()
+                .zip(&replayed)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        // Two generalized coordinates on the six prescribed DOFs.
+        let a_p = Mat::<f64>::from_fn(6, 2, |i, j| ((i + 2 * j) as f64 * 0.37).sin());
+        let fixed = pres.fixed().to_vec();
+        let with_record = condense(
+            &m,
+            &q,
+            &broken,
+            &[],
+            &pres,
+            a_p.as_ref(),
+            None,
+            &fixed,
+            a_p.as_ref(),
+            &mut ws,
+        );
+        let mut fresh = Workspace::new(&m, &pres, 0);
+        assert!(!fresh.record.holds(&m, &q, &broken, &[]));
+        let direct = condense(
+            &m,
+            &q,
+            &broken,
+            &[],
+            &pres,
+            a_p.as_ref(),
+            None,
+            &fixed,
+            a_p.as_ref(),
+            &mut fresh,
+        );
+        let bits = |c: &Condensed| -> Vec<u64> {
+            let mut v: Vec<u64> = c
+                .cohesive
+                .iter()
+                .chain(&c.contact)
+                .map(|x| x.to_bits())
+                .collect();
+            for j in 0..c.y.ncols() {
+                for i in 0..c.y.nrows() {
+                    v.push(c.y[(i, j)].to_bits());
+                }
+            }
+            v
+        };
+        assert_eq!(bits(&with_record), bits(&direct));
+        assert!(with_record.contact.iter().any(|&x| x != 0.0));
     }
 }
