@@ -1639,32 +1639,24 @@ mod tests {
         // Two generalized coordinates on the six prescribed DOFs.
         let a_p = Mat::<f64>::from_fn(6, 2, |i, j| ((i + 2 * j) as f64 * 0.37).sin());
         let fixed = pres.fixed().to_vec();
-        let with_record = condense(
-            &m,
-            &q,
-            &broken,
-            &[],
-            &pres,
-            a_p.as_ref(),
-            None,
-            &fixed,
-            a_p.as_ref(),
-            &mut ws,
-        );
+        let condensed = |ws: &mut Workspace| {
+            condense(
+                &m,
+                &q,
+                &broken,
+                &[],
+                &pres,
+                a_p.as_ref(),
+                None,
+                &fixed,
+                a_p.as_ref(),
+                ws,
+            )
+        };
+        let with_record = condensed(&mut ws);
         let mut fresh = Workspace::new(&m, &pres, 0);
         assert!(!fresh.record.holds(&m, &q, &broken, &[]));
-        let direct = condense(
-            &m,
-            &q,
-            &broken,
-            &[],
-            &pres,
-            a_p.as_ref(),
-            None,
-            &fixed,
-            a_p.as_ref(),
-            &mut fresh,
-        );
+        let direct = condensed(&mut fresh);
         let bits = |c: &Condensed| -> Vec<u64> {
             let mut v: Vec<u64> = c
                 .cohesive
