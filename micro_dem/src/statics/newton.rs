@@ -688,14 +688,9 @@ fn unbalanced(
     // converged one the state that is condensed ([`condense`]). The forces are bitwise those
     // of [`internal_forces`].
     let st = if recorded(model, broken, cons, ws) {
-        ws.record.evaluate(model, q, broken, history);
-        ws.r.fill(0.0);
-        ws.record.replay(&mut TangentSink {
-            r: &mut ws.r,
-            k: None,
-            pres,
-        });
-        ws.record.stats
+        let st = ws.record.evaluate(model, q, broken, history);
+        ws.record.forces_into(&mut ws.r, pres);
+        st
     } else {
         internal_forces(model, q, broken, history, pres, &mut ws.r)
     };
@@ -851,11 +846,7 @@ fn assemble_system(
     ws.r.fill(0.0);
     if !with_k {
         if recorded(model, broken, cons, ws) && ws.record.holds(model, q, broken, history) {
-            ws.record.replay(&mut TangentSink {
-                r: &mut ws.r,
-                k: None,
-                pres,
-            });
+            ws.record.forces_into(&mut ws.r, pres);
             return (ws.record.stats, Held::Nothing);
         }
         let st = model.assemble(
@@ -1008,6 +999,13 @@ impl Record {
             ));
         }
         self.stats
+    }
+
+    /// The recorded internal forces into `r` (zeroed first), summed as [`internal_forces`]
+    /// sums them.
+    fn forces_into(&self, r: &mut [f64], pres: &Prescribed) {
+        r.fill(0.0);
+        self.replay(&mut TangentSink { r, k: None, pres });
     }
 
     fn replay(&self, sink: &mut impl Sink) {
@@ -1254,44 +1252,17 @@ pub fn condense(
     {
         return ws.held_condensed.clone().expect("checked");
     }
-    struct Collect<'a> {
-        list: &'a mut Vec<(ElementKind, [usize; 6], Matrix6<f64>)>,
-        contacts: usize,
-    }
-    impl Sink for Collect<'_> {
-        fn element(
-            &mut self,
-            kind: ElementKind,
-            dofs: &[usize; 6],
-            _r: &[f64; 6],
-            k: Option<&Matrix6<f64>>,
-        ) {
-            if let Some(k) = k {
-                self.list.push((kind, *dofs, *k));
-                self.contacts += usize::from(!kind.is_cohesive());
-            }
-        }
-    }
+    // The element list from the record: the one the equilibrium solve left at this state
+    // (its last evaluation), or a fresh evaluation; the same elements in the same order.
+    ws.record.evaluate(model, q, broken, history);
     ws.elements.clear();
-    let contacts = if ws.record.holds(model, q, broken, history) {
-        // The equilibrium solve's last evaluation was at this state: the same elements in
-        // the same order, bitwise.
-        let mut contacts = 0;
-        for (kind, dofs, _, k) in &ws.record.calls {
-            if let Some(k) = k {
-                ws.elements.push((*kind, *dofs, *k));
-                contacts += usize::from(!kind.is_cohesive());
-            }
+    let mut contacts = 0;
+    for (kind, dofs, _, k) in &ws.record.calls {
+        if let Some(k) = k {
+            ws.elements.push((*kind, *dofs, *k));
+            contacts += usize::from(!kind.is_cohesive());
         }
-        contacts
-    } else {
-        let mut collect = Collect {
-            list: &mut ws.elements,
-            contacts: 0,
-        };
-        model.assemble(q, broken, history, true, &mut collect);
-        collect.contacts
-    };
+    }
     let mut regularized = false;
     if !(contacts == 0 && ws.holds_linear(model, broken)) {
         // Refill from the element list (the same elements in the same order as an assembly).
