@@ -128,6 +128,7 @@ fn default_scene_peaks_softens_and_localizes() {
         "load_curve.png",
         "force_by_step.png",
         "damage.png",
+        "localization.png",
         "fe2.pvd",
         "gauss.pvd",
         "rve_0.pvd",
@@ -141,7 +142,16 @@ fn default_scene_peaks_softens_and_localizes() {
         ("fe2", &["u", "phi"][..]),
         (
             "gauss",
-            &["T", "M", "eps", "kappa", "damage", "broken_bonds"][..],
+            &[
+                "T",
+                "M",
+                "eps",
+                "kappa",
+                "damage",
+                "broken_bonds",
+                "acoustic_ratio",
+                "critical_band_angle_deg",
+            ][..],
         ),
         (
             "rve_0",
@@ -168,6 +178,21 @@ fn default_scene_peaks_softens_and_localizes() {
     }
     let steps = s["steps"].as_array().unwrap();
     assert_eq!(steps.len() as u64, s["counts"]["steps"].as_u64().unwrap());
+    // The localization indicator of the damaged RVEs' tangents at the peak: they have lost
+    // most of their acoustic stiffness, and the critical band line of the most degraded one
+    // lies along the band the macro solution formed (measured 84.4° against 86.0°).
+    let at_peak = &steps[ipk - 1];
+    let ratio = at_peak["min_acoustic_ratio"].as_f64().unwrap();
+    let critical = at_peak["critical_band_angle_deg"].as_f64().unwrap();
+    let fitted = f(&s, "band_angle_to_axis_deg");
+    assert!(
+        ratio > 0.0 && ratio < 1e-2,
+        "acoustic ratio at the peak {ratio}"
+    );
+    assert!(
+        (critical - fitted).abs() < 10.0,
+        "critical band line {critical}° against the band {fitted}°"
+    );
 }
 
 /// An avalanche inside one macro increment: the staggered Newton path with coarse steps jumps
@@ -407,8 +432,15 @@ fn a_mesh_too_coarse_for_a_band_reports_no_band() {
         "{r}"
     );
     assert!(f(&s, "damaged_gauss_points") >= 1.0 && f(&s, "final_over_peak") < 1.0);
+    // Null as well: where no tangent lost its ellipticity, the step, displacement and angle of
+    // that loss and the median angle of the points that lost it.
+    let lost =
+        f(&s, "points_without_ellipticity") > 0.0 || !r["ellipticity_lost_at_step"].is_null();
     for (k, v) in r.as_object().unwrap() {
-        assert!(v.is_null() == k.starts_with("band_"), "results.{k} = {v}");
+        let may_be_null = k.starts_with("band_")
+            || (!lost
+                && (k.starts_with("ellipticity_lost_") || k == "critical_band_angle_median_deg"));
+        assert!(v.is_null() == may_be_null, "results.{k} = {v}");
     }
 }
 

@@ -93,6 +93,22 @@ fn json_probe_has_the_contract_fields() {
         "{t11} vs {t11_out}"
     );
     assert_eq!(v["linear"], true);
+    // The intact RVE in its linear regime: the tangent is the reference of the localization
+    // indicator itself.
+    let r = v["localization"]["acoustic_ratio"].as_f64().unwrap();
+    assert!((r - 1.0).abs() < 1e-12, "acoustic ratio {r}");
+    // Crushed by a vertical compression (the default rule breaks compressed beams too): the
+    // acoustic stiffness is nearly gone and the critical band line is across the load
+    // (measured 0.027 and 83.6°, 26 bonds broken).
+    let v = json(&fedem(&["rve", &beam, "--H", "0,0,0,-0.004", "--json"]));
+    assert!(v["broken_bonds"].as_u64().unwrap() > 0);
+    let l = &v["localization"];
+    let (r, a) = (
+        l["acoustic_ratio"].as_f64().unwrap(),
+        l["band_angle_to_y_deg"].as_f64().unwrap(),
+    );
+    assert!(r > 0.0 && r < 0.1, "acoustic ratio {r}");
+    assert!(a > 70.0, "critical band line at {a}° to the load");
     // The gradient order reports Q and a 10 × 10 tangent.
     let v = json(&fedem(&[
         "rve",
@@ -117,6 +133,8 @@ fn granular_tension_and_stalled_newton_are_reported() {
     assert_eq!(v["regularized"], true);
     assert_eq!(v["contacts"], 0);
     assert_eq!(v["T"][0][0].as_f64(), Some(0.0));
+    // The intact granular RVE at rest has no stiffness to measure a loss against.
+    assert!(v["localization"].is_null(), "{}", v["localization"]);
     // Compression with Newton's budget cut: dynamic relaxation takes over and says so.
     let v = json(&fedem(&[
         "rve",

@@ -24,11 +24,13 @@ use crate::scene::fe2::Fe2Scene;
 use crate::scene::{self, Loaded, SceneSource};
 use macro_fem::bc::{BoundaryConditions, Component, Load};
 use macro_fem::element::ElementType;
+use macro_fem::localization::Localization;
 use macro_fem::material::Formulation;
 use macro_fem::solve::arclength::ArcLengthOptions;
 use macro_fem::solve::newton::PathEnd;
 use macro_fem::{FemError, Model, Solver, SolverOptions, StepReport};
 use meshes::vtk::{CellType, Field, Grid, Series};
+use rayon::prelude::*;
 use serde_json::{Value, json};
 use std::path::Path;
 use std::sync::atomic::Ordering;
@@ -374,8 +376,12 @@ fn vtk_io(e: meshes::vtk::VtkError) -> FedemError {
     }
 }
 
-/// The Gauss-point cloud of the committed RVE states.
-pub fn gauss_grid(model: &Model, states: &[RveState]) -> Grid {
+/// The Gauss-point cloud of the committed RVE states. With the localization indicator of
+/// every point ([`RveMaterial::localization`]) it carries `acoustic_ratio` (min over the
+/// normals of det Q(n)/det Q_elastic(n), ≤ 0 where a band may form) and
+/// `critical_band_angle_deg` (the band line of that normal against the loading axis y, 90°
+/// for a horizontal band).
+pub fn gauss_grid(model: &Model, material: &RveMaterial, states: &[RveState]) -> Grid {
     let ngp = model.rule.len();
     let x: Vec<[f64; 2]> = states.iter().map(|s| s.out.x).collect();
     let ids: Vec<usize> = (0..states.len())
@@ -411,6 +417,21 @@ pub fn gauss_grid(model: &Model, states: &[RveState]) -> Grid {
         o(&|s| s.out.energy_density),
     ));
     g.add_point_field(Field::scalar("fluctuation", o(&|s| s.out.fluctuation_norm)));
+    let loc: Option<Vec<Localization>> = states
+        .par_iter()
+        .enumerate()
+        .map(|(k, s)| material.localization(k, s))
+        .collect();
+    if let Some(loc) = loc {
+        g.add_point_field(Field::scalar(
+            "acoustic_ratio",
+            loc.iter().map(|l| l.ratio).collect(),
+        ));
+        g.add_point_field(Field::scalar(
+            "critical_band_angle_deg",
+            loc.iter().map(|l| l.band_angle_to_y_deg()).collect(),
+        ));
+    }
     g.add_point_field(Field::scalar(
         "fallback",
         o(&|s| f64::from(u8::from(s.out.fallback))),
@@ -628,7 +649,12 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         g.add_point_field(Field::scalar("phi", s.model.nodal_phi(&s.u)));
         mesh_series.push(&dir, "fe2", time, &g).map_err(vtk_io)?;
         gauss_series
-            .push(&dir, "gauss", time, &gauss_grid(s.model, &s.committed))
+            .push(
+                &dir,
+                "gauss",
+                time,
+                &gauss_grid(s.model, s.material, &s.committed),
+            )
             .map_err(vtk_io)?;
         if snap_points.is_empty() && !sc.output.snapshots.is_empty() {
             for p in &sc.output.snapshots {
@@ -671,8 +697,17 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             c.bond_failures.load(Ordering::Relaxed)
         ));
     };
+    // The first committed step at which a damaged point's tangent loses ellipticity.
+    let mut ellipticity_lost: Option<(usize, f64, f64)> = None;
     let result = output::with_threads(threads, || {
         let on_step = |s: &Solver<'_, RveMaterial>, rep: &StepReport, br: &StepBreaks| {
+            let critical = critical_point(s.material, &s.committed);
+            if let Some((_, l)) = critical
+                && l.ratio <= 0.0
+                && ellipticity_lost.is_none()
+            {
+                ellipticity_lost = Some((rep.step, s.lambda * delta, l.band_angle_to_y_deg()));
+            }
             let evals = material.counters.evaluations.load(Ordering::Relaxed);
             step_start_evals.store(evals, Ordering::Relaxed);
             let broken = broken_bonds(&s.committed);
@@ -706,6 +741,8 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                 "break_rounds": br.rounds,
                 "bonds_broken_in_step": br.bonds,
                 "reequilibration_iterations": br.iterations,
+                "min_acoustic_ratio": critical.map(|(_, l)| l.ratio),
+                "critical_band_angle_deg": critical.map(|(_, l)| l.band_angle_to_y_deg()),
             }));
             last_evals = evals;
             let n = s.reports.len() + 1;
@@ -849,7 +886,29 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             }
             // No band to measure (no damage, or at fewer than two points: a coarse mesh):
             // null, not a number.
+            let lost: Vec<f64> = s
+                .committed
+                .iter()
+                .enumerate()
+                .filter_map(|(k, st)| s.material.localization(k, st))
+                .filter(|l| l.ratio <= 0.0)
+                .map(|l| l.band_angle_to_y_deg())
+                .collect();
             for (key, v) in [
+                (
+                    "ellipticity_lost_at_step",
+                    ellipticity_lost.map(|e| e.0 as f64),
+                ),
+                (
+                    "ellipticity_lost_at_top_displacement",
+                    ellipticity_lost.map(|e| e.1),
+                ),
+                (
+                    "ellipticity_lost_band_angle_to_axis_deg",
+                    ellipticity_lost.map(|e| e.2),
+                ),
+                ("points_without_ellipticity", Some(lost.len() as f64)),
+                ("critical_band_angle_median_deg", median(&lost)),
                 ("band_width", band.map(|b| b.width)),
                 // the band line's angle to the loading (y) axis, in [0°, 90°]
                 (
@@ -880,6 +939,12 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                 peak,
             )?;
             damage_map(&model, &s.committed, &out.file("damage.png"))?;
+            localization_map(
+                &model,
+                &material,
+                &s.committed,
+                &out.file("localization.png"),
+            )?;
             summary.wall_s = start.elapsed().as_secs_f64();
             summary.write(&out)?;
             eprintln!(
@@ -907,6 +972,99 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             Err(e)
         }
     }
+}
+
+/// `localization.png`: per element the smallest `log10` acoustic ratio of its points (the
+/// loss of acoustic stiffness against the intact RVE, [`RveMaterial::localization`]; a ratio
+/// ≤ 0 is drawn at the floor of the scale), and at every point below a ratio of 0.1 a tick
+/// along its critical band line (perpendicular to the normal of the minimum). Written only
+/// when every point has the indicator.
+fn localization_map(
+    model: &Model,
+    material: &RveMaterial,
+    states: &[RveState],
+    path: &Path,
+) -> Result<()> {
+    const FLOOR: f64 = -8.0;
+    let Some(loc) = states
+        .iter()
+        .enumerate()
+        .map(|(k, st)| material.localization(k, st))
+        .collect::<Option<Vec<Localization>>>()
+    else {
+        return Ok(());
+    };
+    let ngp = model.rule.len();
+    let ncorner = match model.etype.cell_kind() {
+        meshes::CellKind::Tri3 | meshes::CellKind::Tri6 => 3,
+        _ => 4,
+    };
+    let level = |r: f64| if r > 0.0 { r.log10().max(FLOOR) } else { FLOOR };
+    let area = gauss_areas(model);
+    let lowest = loc.iter().map(|l| l.ratio).fold(f64::INFINITY, f64::min);
+    let polygons = model
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let v = (0..ngp)
+                .map(|q| level(loc[k * ngp + q].ratio))
+                .fold(f64::INFINITY, f64::min);
+            (
+                e.nodes[..ncorner].iter().map(|&n| model.nodes[n]).collect(),
+                Some(v),
+            )
+        })
+        .collect();
+    let segments = loc
+        .iter()
+        .zip(states)
+        .zip(&area)
+        .filter(|((l, _), _)| l.ratio < 0.1)
+        .map(|((l, st), a)| {
+            let half = 0.45 * (a * ngp as f64).sqrt() / (ngp as f64).sqrt();
+            let (sn, cs) = (l.normal_deg + 90.0).to_radians().sin_cos();
+            let x = st.out.x;
+            (
+                [x[0] - half * cs, x[1] - half * sn],
+                [x[0] + half * cs, x[1] + half * sn],
+                None,
+                2,
+            )
+        })
+        .collect();
+    let map = meshes::plot::MapPlot {
+        title: format!(
+            "acoustic ratio min det Q/det Q_el (lowest {lowest:.1e}), ticks: band lines"
+        ),
+        polygons,
+        segments,
+        range: Some((FLOOR, 0.0)),
+        value_label: "log10 acoustic ratio".into(),
+        ..Default::default()
+    };
+    map.write(path, 500).map_err(|e| FedemError::Io {
+        path: e.path.clone(),
+        source: std::io::Error::other(e.message),
+    })
+}
+
+/// The damaged point (a broken bond or a contact) with the smallest acoustic ratio, the lowest
+/// index on a tie; `None` without one.
+fn critical_point(material: &RveMaterial, states: &[RveState]) -> Option<(usize, Localization)> {
+    states
+        .par_iter()
+        .enumerate()
+        .filter(|(_, st)| st.out.broken > 0 || st.out.contacts > 0)
+        .filter_map(|(k, st)| material.localization(k, st).map(|l| (k, l)))
+        .min_by(|a, b| a.1.ratio.total_cmp(&b.1.ratio).then(a.0.cmp(&b.0)))
+}
+
+fn median(v: &[f64]) -> Option<f64> {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    (n > 0).then(|| 0.5 * (v[(n - 1) / 2] + v[n / 2]))
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {

@@ -11,6 +11,7 @@ pub mod bc;
 pub mod element;
 pub mod error;
 pub mod gradient;
+pub mod localization;
 pub mod material;
 pub mod quadrature;
 pub mod solve;

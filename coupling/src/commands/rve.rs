@@ -8,15 +8,21 @@
 //! `fluctuation_norm`, and the details `sigma`, `coordinates`, `tangent_6` (micropolar:
 //! `∂(T11,T22,T12,T21,M1,M2)/∂(ε̄11,ε̄22,ε̄12,ε̄21,κ1,κ2)`), `broken_bonds`, `events`,
 //! `contacts`, `particles`, `bonds`, `boundary_particles`, `volume`, `solver`, `iterations`,
-//! `fallback`, `regularized`, `linear`.
+//! `fallback`, `regularized`, `linear`, and `localization` (`acoustic_ratio`, the minimum over
+//! the normals n of det Q(n)/det Q_intact(n) of the tangent's acoustic tensor,
+//! `critical_normal_deg` and `band_angle_to_y_deg` of that normal; null where the intact RVE's
+//! tangent is not strongly elliptic — `macro_fem::localization`).
 
 use super::SceneArgs;
 use crate::error::{FedemError, Result};
 use crate::output::finite_json;
+use crate::rve::material::{elastic_tangent, macro_tangent};
 use crate::rve::tangent::reduce_micropolar;
 use crate::rve::{Configuration, Order, Realization, RveSpec, SolverKind, evaluate};
 use crate::scene::rve::RveScene;
 use crate::scene::{self, Loaded};
+use macro_fem::localization::scan;
+use macro_fem::material::Formulation;
 use serde_json::{Value, json};
 
 /// The macro kinematics handed to one RVE.
@@ -217,6 +223,31 @@ pub fn rve(args: &RveArgs) -> Result<()> {
     out.insert(
         "fluctuation_norm".into(),
         num(resp.fluctuation_norm, "fluctuation_norm")?,
+    );
+    // The localization indicator of the tangent against the intact RVE's (null where the
+    // intact one is regularized or not strongly elliptic).
+    let formulation = match spec.order {
+        Order::Micropolar => Formulation::Micropolar,
+        Order::Gradient => Formulation::Gradient,
+    };
+    let loc = elastic_tangent(&real, &spec).and_then(|reference| {
+        scan(
+            formulation,
+            &macro_tangent(spec.order, &resp).0,
+            &reference.0,
+        )
+        .ok()
+    });
+    out.insert(
+        "localization".into(),
+        match loc {
+            Some(l) => json!({
+                "acoustic_ratio": num(l.ratio, "localization.acoustic_ratio")?,
+                "critical_normal_deg": num(l.normal_deg, "localization.critical_normal_deg")?,
+                "band_angle_to_y_deg": num(l.band_angle_to_y_deg(), "localization.band_angle_to_y_deg")?,
+            }),
+            None => Value::Null,
+        },
     );
     out.insert("broken_bonds".into(), json!(resp.broken_total));
     // Through the finite check like every other number (`json!` writes NaN/∞ as null).

@@ -24,6 +24,7 @@
 
 use super::tangent::{gradient_g, micropolar_g, reduce_gradient, reduce_micropolar};
 use super::{Configuration, Order, Realization, RveResponse, RveSpec, SpecError, evaluate};
+use macro_fem::localization::{Localization, scan};
 use macro_fem::material::{
     Formulation, GaussPointId, Kinematics, MAX_STRAIN, Material, MaterialError, Response,
 };
@@ -60,6 +61,33 @@ impl Weakening {
     }
 }
 
+/// The macro tangent of an RVE response in the formulation's variables (6 × 6 micropolar,
+/// 10 × 10 second gradient; `tangent::reduce_micropolar`, `tangent::reduce_gradient`).
+pub fn macro_tangent(order: Order, resp: &RveResponse) -> MacroTangent {
+    match order {
+        Order::Micropolar => {
+            let mut c = [0.0; MAX_STRAIN * MAX_STRAIN];
+            c[..36].copy_from_slice(&reduce_micropolar(&resp.sigma, &resp.tangent).1);
+            MacroTangent(c)
+        }
+        Order::Gradient => MacroTangent(reduce_gradient(&resp.sigma, &resp.tangent).1),
+    }
+}
+
+/// The macro tangent of the intact realization at zero kinematics (the implicit solve, or its
+/// linear cache): the reference of the localization indicator. `None` where that solve fails
+/// or its tangent had to be regularized (a mechanism, such as a granular RVE at rest).
+pub fn elastic_tangent(real: &Realization, spec: &RveSpec) -> Option<MacroTangent> {
+    let from = Configuration::virgin(real);
+    let mut to = Configuration::virgin(real);
+    let resp = evaluate(real, spec, None, &[0.0; 10], &from, &mut to).ok()?;
+    if resp.regularized {
+        return None;
+    }
+    let c = macro_tangent(real.order, &resp);
+    c.0.iter().all(|x| x.is_finite()).then_some(c)
+}
+
 /// The output scalars of the last solve of a Gauss point.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PointOutput {
@@ -82,6 +110,20 @@ pub struct PointOutput {
     pub fallback: bool,
     /// Position of the Gauss point.
     pub x: [f64; 2],
+    /// The macro tangent of the solve (row-major `n × n` of the formulation) — stale, like the
+    /// stresses, after a break pass until the macro problem is re-equilibrated. Zero from
+    /// [`RveMaterial::respond`] alone (a probe); [`Material::evaluate`] fills it.
+    pub tangent: MacroTangent,
+}
+
+/// A macro tangent in a fixed-size buffer (6 × 6 or 10 × 10, row-major).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MacroTangent(pub [f64; MAX_STRAIN * MAX_STRAIN]);
+
+impl Default for MacroTangent {
+    fn default() -> Self {
+        MacroTangent([0.0; MAX_STRAIN * MAX_STRAIN])
+    }
 }
 
 /// The history of one Gauss point.
@@ -228,6 +270,9 @@ pub struct RveMaterial {
     pub weakening: Option<Weakening>,
     pub breaking: BreakingMode,
     pub counters: Counters,
+    /// The macro tangent of each intact realization at zero kinematics (the reference of the
+    /// localization indicator, [`Self::localization`]); `None` where that solve fails.
+    elastic: Vec<Option<MacroTangent>>,
 }
 
 impl RveMaterial {
@@ -245,13 +290,28 @@ impl RveMaterial {
                 .map(|k| Realization::build(&spec, point_seed(seed, k)).map(Arc::new))
                 .collect::<Result<Vec<_>, _>>()?,
         };
+        let elastic = realizations
+            .par_iter()
+            .map(|r| elastic_tangent(r, &spec))
+            .collect();
         Ok(RveMaterial {
             spec,
             realizations,
             weakening,
             breaking: BreakingMode::Staggered,
             counters: Counters::default(),
+            elastic,
         })
+    }
+
+    /// The localization indicator of a state's last solve ([`macro_fem::localization::scan`]):
+    /// its macro tangent against the intact realization's. `None` where the intact RVE has no
+    /// strongly elliptic, unregularized tangent (a granular RVE without contacts at rest) or
+    /// the state's tangent is not finite. A damaged state's regularized floating particles
+    /// are no such case: they add nothing to its condensed tangent.
+    pub fn localization(&self, index: usize, state: &RveState) -> Option<Localization> {
+        let reference = self.elastic[if self.elastic.len() == 1 { 0 } else { index }]?;
+        scan(self.formulation(), &state.out.tangent.0, &reference.0).ok()
     }
 
     /// The realization of Gauss point `index`.
@@ -396,6 +456,7 @@ impl RveMaterial {
             damage: resp.broken_total as f64 / nb as f64,
             fallback: resp.fallback,
             x: gp.x,
+            tangent: MacroTangent::default(),
         };
         debug_assert!(resp.sigma.iter().all(|s| s.is_finite()));
         Ok(resp)
@@ -556,6 +617,7 @@ impl Material for RveMaterial {
             r.tangent[..100].copy_from_slice(&c);
         }
         r.energy_density = resp.energy_density;
+        trial.out.tangent = MacroTangent(r.tangent);
         // Only a Newton (or linear) equilibrium reproduces itself (a relaxed one is looser).
         trial.cached = (!resp.fallback && resp.events.is_empty()).then_some(CachedResponse {
             g,
