@@ -195,6 +195,72 @@ fn default_scene_peaks_softens_and_localizes() {
     );
 }
 
+/// The event path's first increment is blind (λ = 0 gives no scale to aim with). With
+/// `phi_max_deg = 0.05` the first bond fails at a sixth of the default's strain, before that
+/// increment ends: the step is taken again from λ = 0 to the first failure instead of breaking
+/// every bond it passed (before the fix: 8878 bonds in the first pass, at λ = 0.05). The first failure then lies where small elastic increments
+/// (Δλ ≤ 0.0005, 40 steps to reach it) find it, and the same number of bonds break there
+/// (measured: λ_c = 0.019551 against the small increments' (0.0195, 0.0200], 8 bonds each).
+#[test]
+fn a_first_increment_past_the_first_failure_is_aimed_back() {
+    let first_break = |s: &serde_json::Value| {
+        let st = s["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .position(|st| st["bonds_broken_in_step"].as_u64().unwrap() > 0)
+            .expect("a bond breaks");
+        let steps = s["steps"].as_array().unwrap();
+        (
+            st,
+            // bonds_broken_in_step reports the pass after the step before it.
+            steps[st - 1]["load_factor"].as_f64().unwrap(),
+            steps[st]["bonds_broken_in_step"].as_u64().unwrap(),
+            steps[st]["broken_bonds"].as_u64().unwrap(),
+        )
+    };
+    let sets = |inc: &'static str| {
+        [
+            "--set",
+            "rve.beam.phi_max_deg=0.05",
+            "--set",
+            inc,
+            "--set",
+            "output.vtk=false",
+            "--set",
+            "run.max_steps=60",
+        ]
+    };
+    let (code, err, blind, _) = run("aimed_back", &sets("solver.steps=20"));
+    assert_eq!(code, 0, "{err}");
+    let (code, err, small, _) = run("small_increments", &sets("solver.steps=2000"));
+    assert_eq!(code, 0, "{err}");
+    let (a, b) = (first_break(&blind), first_break(&small));
+    eprintln!("first failure (step, λ, bonds, total): blind {a:?}, small increments {b:?}");
+    assert_eq!(a.0, 1, "the blind step was not taken again: {a:?}");
+    assert!(a.1 < 0.05, "{a:?}");
+    assert!(
+        b.0 > 10,
+        "the small increments reach the failure in many steps: {b:?}"
+    );
+    // The aimed step lands `event_tolerance` (10 %) past the first failure λ_c; the small
+    // increments break at the first λ past it, so λ_c lies inside their last increment.
+    let lambda_c = a.1 / 1.1;
+    assert!(
+        lambda_c > b.1 - 0.0005 && lambda_c <= b.1,
+        "first failure at λ = {lambda_c} from the aimed step, in ({}, {}] by small increments",
+        b.1 - 0.0005,
+        b.1
+    );
+    assert_eq!((a.2, a.3), (b.2, b.3), "{a:?} vs {b:?}");
+    let ngp = blind["counts"]["gauss_points"].as_u64().unwrap();
+    let damaged_after = a.3;
+    assert!(
+        damaged_after < 100 && ngp == 512,
+        "{damaged_after} bonds broken in the first pass"
+    );
+}
+
 /// An avalanche inside one macro increment: the staggered Newton path with coarse steps jumps
 /// past the peak, the bonds of a whole band fail at one λ; the run handles it by break passes
 /// and macro re-equilibrations and reports it in steps[] (bonds_broken_in_step, break_rounds).

@@ -248,12 +248,27 @@ pub fn drive_observed<'a>(
                 }
                 let scale = critical_scale(material, &s.committed);
                 let mut target = s.lambda + max_increment;
-                if s.lambda > 0.0 && scale.is_finite() {
+                let scaled = s.lambda > 0.0 && scale.is_finite();
+                if scaled {
                     target = target.min(s.lambda * scale * (1.0 + tolerance));
                 }
                 let target = target.min(max_lambda);
+                // A step the scale could not aim (from λ = 0, or with no bond yet on its way to
+                // failure) may pass the next failure: then it is taken again, from the state
+                // before it, to that failure (the beams are linear up to it, so the scale
+                // measured after the step is exact), instead of breaking every bond it passed
+                // at once.
+                let before = (!scaled).then(|| s.checkpoint());
                 let t0 = Instant::now();
                 s.solve_to(target, 1, |_, _| {})?;
+                if let Some(before) = before {
+                    let after = critical_scale(material, &s.committed);
+                    if after * (1.0 + tolerance) < 1.0 {
+                        let aimed = s.lambda * after * (1.0 + tolerance);
+                        s.restore(before);
+                        s.solve_to(aimed, 1, |_, _| {})?;
+                    }
+                }
                 macro_time(material, t0);
                 let rep = s.reports.last().cloned().expect("a step was taken");
                 on_step(&s, &rep, &br);

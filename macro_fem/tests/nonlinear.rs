@@ -278,6 +278,37 @@ fn rejected_steps_restore_history_bitwise() {
     assert_eq!(a.committed, b.committed);
 }
 
+/// A checkpoint restored after steps into the softening regime leaves no trace: the steps
+/// taken again from it give bitwise the run that never left it, and the restored state is the
+/// checkpoint's.
+#[test]
+fn a_restored_checkpoint_is_bitwise_the_state_it_saved() {
+    let p = layer_problem(0.02);
+    let et = ElementType::parse("Q4/Q4").unwrap();
+    let mesh =
+        structured::rectangle(et.cell_kind(), [0.0; 2], [0.1, 1.0], [1, 20], [1.0, 1.0]).unwrap();
+    let mat = p.material();
+    let model = Model::new(mesh, et, mat_formulation(), &p.bc()).unwrap();
+    let opts = SolverOptions::default();
+    let mut a = Solver::new(&model, &mat, opts).unwrap();
+    a.solve_to(0.04, 4, |_, _| {}).unwrap();
+    let (u, committed, steps) = (a.u.clone(), a.committed.clone(), a.reports.len());
+    let c = a.checkpoint();
+    a.solve_to(0.2, 4, |_, _| {}).unwrap();
+    assert!(a.committed != committed, "the later steps damage the layer");
+    a.restore(c);
+    assert_eq!((a.u.clone(), a.committed.clone()), (u, committed));
+    assert_eq!(a.reports.len(), steps);
+    a.solve_to(0.1, 3, |_, _| {}).unwrap();
+    let mut b = Solver::new(&model, &mat, opts).unwrap();
+    b.solve_to(0.04, 4, |_, _| {}).unwrap();
+    b.solve_to(0.1, 3, |_, _| {}).unwrap();
+    assert_eq!(a.u, b.u);
+    assert_eq!(a.committed, b.committed);
+    assert_eq!(a.f_int, b.f_int);
+    assert_eq!(a.reports.len(), b.reports.len());
+}
+
 /// Same problem on 1 and 2 threads: bitwise equal displacements (linear hole, damage layer).
 #[test]
 fn results_are_bitwise_independent_of_the_thread_count() {

@@ -167,6 +167,18 @@ impl From<GaussFailure> for AttemptFailure {
     }
 }
 
+/// A converged state of a [`Solver`] ([`Solver::checkpoint`], [`Solver::restore`]).
+#[derive(Clone)]
+pub struct Checkpoint<S> {
+    committed: Vec<S>,
+    u: Vec<f64>,
+    lambda: f64,
+    preload: f64,
+    steps: usize,
+    f_int: Vec<f64>,
+    energy: f64,
+}
+
 /// Solver state over a load path.
 pub struct Solver<'a, M: Material> {
     pub model: &'a Model,
@@ -589,6 +601,35 @@ impl<'a, M: Material> Solver<'a, M> {
     }
 
     /// Accepts the trial state: history swap, converged vectors.
+    /// The converged state (history, DOFs, load factors, step reports, internal forces and
+    /// energy), for [`Self::restore`].
+    pub fn checkpoint(&self) -> Checkpoint<M::State> {
+        Checkpoint {
+            committed: self.committed.clone(),
+            u: self.u.clone(),
+            lambda: self.lambda,
+            preload: self.preload,
+            steps: self.reports.len(),
+            f_int: self.f_int.clone(),
+            energy: self.energy,
+        }
+    }
+
+    /// Returns to a [`Self::checkpoint`] of this solver: the converged state is the
+    /// checkpoint's bit for bit, the steps taken since are dropped from the reports, and the
+    /// assembly and factorization held for the later state are discarded.
+    pub fn restore(&mut self, c: Checkpoint<M::State>) {
+        self.committed = c.committed;
+        self.u = c.u;
+        self.lambda = c.lambda;
+        self.preload = c.preload;
+        self.reports.truncate(c.steps);
+        self.f_int = c.f_int;
+        self.energy = c.energy;
+        self.factor_valid = false;
+        self.fresh_assembly = false;
+    }
+
     pub(crate) fn commit(&mut self, u: Vec<f64>, lambda: f64) {
         std::mem::swap(&mut self.committed, &mut self.trial);
         self.u = u;
