@@ -2,6 +2,7 @@
 //! forms, --set of the material keys, VTK and PNG outputs) and the exit-2 refusals.
 
 mod cli_common;
+mod homogenize_common;
 
 use cli_common::{fedem, scene, tmp};
 use std::path::{Path, PathBuf};
@@ -148,6 +149,32 @@ fn biaxial_localization_scene_runs_past_the_peak() {
     assert!(out.join("damage.png").exists());
     let vtu = std::fs::read_to_string(out.join("gauss.pvd")).unwrap();
     assert!(vtu.contains("gauss_00000.vtu"));
+    // The localization indicator of the loading tangent (macro_fem::localization): in the
+    // band (damage above half its maximum) the critical band line lies along the fitted band,
+    // and the Cosserat coupling keeps the acoustic tensor elliptic (ratio > 0: the band is a
+    // regularized localization zone, not a discontinuity).
+    let frames = homogenize_common::pvd(&out.join("gauss.pvd"));
+    let last = homogenize_common::Frame::read(&frames.last().unwrap().1);
+    let (ratio, critical, damage) = (
+        &last.get("acoustic_ratio").1,
+        &last.get("critical_band_angle_deg").1,
+        &last.get("damage").1,
+    );
+    let dmax = damage.iter().copied().fold(0.0, f64::max);
+    let mut band: Vec<f64> = (0..damage.len())
+        .filter(|&k| damage[k] > 0.5 * dmax)
+        .map(|k| critical[k])
+        .collect();
+    band.sort_by(f64::total_cmp);
+    let median = band[band.len() / 2];
+    let fitted = 90.0 - angle.abs();
+    eprintln!(
+        "critical band line in the band: median {median:.1}° over {} points; fitted band {fitted:.1}° to the axis; smallest ratio {:.3}",
+        band.len(),
+        ratio.iter().copied().fold(f64::INFINITY, f64::min)
+    );
+    assert!((median - fitted).abs() < 8.0, "{median} vs {fitted}");
+    assert!(ratio.iter().all(|r| *r > 0.0 && *r <= 1.0 + 1e-12));
     let steps = sum["steps"].as_array().unwrap();
     assert!(steps.iter().any(|s| s["control"] == "dissipation"));
     assert!(

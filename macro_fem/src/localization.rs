@@ -24,6 +24,14 @@
 //! `r(n) = det Q(n) / det Q_ref(n)`: 1 in the reference state, ≤ 0 where a band may form, and
 //! free of units and of the elastic anisotropy. Its minimum over the normals and the normal
 //! that attains it are what the Gauss-point output reports.
+//!
+//! The indicator tests the tangent it is given. For the event-driven FE² path that is the
+//! exact tangent of the piecewise-linear beam RVE between bond failures (the elastic tangent
+//! of the damaged lattice): it measures how much acoustic stiffness the failures took, and
+//! along which normal, but stays > 0 because the softening is in the events. A law whose
+//! tangent at its own committed state is the unloading (secant) one — the damage law of
+//! [`crate::material::damage`] — would need its loading-branch tangent for a bifurcation
+//! analysis; the indicator is not wired to it.
 
 use crate::material::Formulation;
 

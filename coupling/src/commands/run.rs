@@ -351,6 +351,17 @@ impl VtkOut {
             let mv: Vec<[f64; 2]> = go.couple.chunks(2).map(|c| [c[0], c[1]]).collect();
             c.add_point_field(Field::vector2("M", &mv));
         }
+        let loc = s.localization();
+        if loc.len() == go.x.len() {
+            c.add_point_field(Field::scalar(
+                "acoustic_ratio",
+                loc.iter().map(|l| l.ratio).collect(),
+            ));
+            c.add_point_field(Field::scalar(
+                "critical_band_angle_deg",
+                loc.iter().map(|l| l.band_angle_to_y_deg()).collect(),
+            ));
+        }
         let nh = go.history_names.len();
         for (k, name) in go.history_names.iter().enumerate() {
             c.add_point_field(Field::scalar(

@@ -80,6 +80,11 @@ impl MicropolarDamage {
     }
 }
 
+/// ε_eq of the module docs for the micropolar strain vector `e` and l_b² = `lb2`.
+fn equivalent_strain(e: &[f64; MAX_STRAIN], lb2: f64) -> f64 {
+    ((e[0] - e[1]).powi(2) + (e[2] + e[3]).powi(2) + lb2 * (e[4].powi(2) + e[5].powi(2))).sqrt()
+}
+
 impl Material for MicropolarDamage {
     type State = DamageState;
 
@@ -121,9 +126,7 @@ impl Material for MicropolarDamage {
             2.0 * m * es,
         ];
         let sk = mc * (e[2] - e[3]);
-        let eq2 =
-            (e[0] - e[1]).powi(2) + (e[2] + e[3]).powi(2) + lb2 * (e[4].powi(2) + e[5].powi(2));
-        let eq = eq2.sqrt();
+        let eq = equivalent_strain(&e, lb2);
         let k0 = self.k0 * (self.k0_factor)(gp.x);
         let loading = eq > committed.k && eq > k0;
         trial.k = committed.k.max(eq);
@@ -177,6 +180,30 @@ impl Material for MicropolarDamage {
 
     fn symmetric_tangent(&self) -> bool {
         false
+    }
+
+    /// At a point on its damage surface (ε_eq = k > k0) the tangent of continued loading: the
+    /// consistent tangent of the module docs with the d′ term, evaluated from an undamaged
+    /// history (k is then set by ε_eq, d = d(ε_eq) is the committed damage). Elsewhere, the
+    /// elastic or unloading (secant) tangent of [`Material::evaluate`].
+    fn bifurcation_response(
+        &self,
+        gp: &GaussPointId,
+        kin: &Kinematics,
+        committed: &DamageState,
+    ) -> Result<Response, MaterialError> {
+        let mut e = [0.0; MAX_STRAIN];
+        kin.strain(&mut e);
+        let lb2 = self.constants.d / (4.0 * self.constants.mu);
+        let eq = equivalent_strain(&e, lb2);
+        let on_surface = eq >= committed.k && eq > self.k0 * (self.k0_factor)(gp.x);
+        let from = if on_surface {
+            DamageState::default()
+        } else {
+            *committed
+        };
+        let mut scratch = from;
+        self.evaluate(gp, kin, &from, &mut scratch)
     }
 
     /// T = C_s(d) ε̄, M = D κ with C_s = C_vol + (1 − d) C_dev + C_skew symmetric.
@@ -278,5 +305,46 @@ mod tests {
         let k = m.constants;
         let expect = (1.0 - d) * k.mu * 1e-3 + k.mu_c * 1e-3;
         assert!((r.stress[2] - expect).abs() < 1e-15);
+    }
+
+    /// At a committed state on the damage surface the bifurcation tangent is the loading one
+    /// the solver used in the step that reached it (with the d′ term); below the surface it is
+    /// the secant one of `evaluate`.
+    #[test]
+    fn the_bifurcation_tangent_continues_loading_on_the_surface_only() {
+        let m = law(Softening::Exponential { k_f: 5e-3 });
+        let kin = Kinematics::Micropolar {
+            h: [[1.1e-3, 1.9e-3], [-0.4e-3, -0.7e-3]],
+            phi: 2e-4,
+            kappa: [3e-3, -1e-3],
+        };
+        let before = DamageState { k: 1.5e-3, d: 0.0 };
+        let mut reached = DamageState::default();
+        let loading = m.evaluate(&GP, &kin, &before, &mut reached).unwrap();
+        assert!(reached.k > before.k && reached.d > 0.0);
+        let b = m.bifurcation_response(&GP, &kin, &reached).unwrap();
+        for i in 0..36 {
+            assert!(
+                (b.tangent[i] - loading.tangent[i]).abs()
+                    <= 1e-15 * loading.tangent[i].abs().max(1.0),
+                "C[{i}]: {} vs {}",
+                b.tangent[i],
+                loading.tangent[i]
+            );
+        }
+        // Its own evaluate at the committed state is the secant tangent, which differs.
+        let mut st = reached;
+        let secant = m.evaluate(&GP, &kin, &reached, &mut st).unwrap();
+        assert!((0..36).any(|i| (secant.tangent[i] - loading.tangent[i]).abs() > 1e-3));
+        // Below the surface (a smaller strain), the bifurcation tangent is the secant one.
+        let small = Kinematics::Micropolar {
+            h: [[0.5e-3, 0.0], [0.0, 0.0]],
+            phi: 0.0,
+            kappa: [0.0; 2],
+        };
+        let mut st = reached;
+        let sec = m.evaluate(&GP, &small, &reached, &mut st).unwrap();
+        let b = m.bifurcation_response(&GP, &small, &reached).unwrap();
+        assert_eq!(b.tangent, sec.tangent);
     }
 }

@@ -294,6 +294,22 @@ pub trait Material: Send + Sync {
         false
     }
 
+    /// The tangent for a bifurcation (localization) analysis at the `committed` state reached
+    /// with the kinematics `kin`: the one of continued loading from it. By default the
+    /// tangent of [`Self::evaluate`] at the same kinematics, which is that one for laws without
+    /// a loading/unloading switch (and for the piecewise-linear FE² RVE between bond
+    /// failures); a law that returns its unloading tangent at its own committed state
+    /// (elastic–damage: no damage growth without a strain increment) overrides it.
+    fn bifurcation_response(
+        &self,
+        gp: &GaussPointId,
+        kin: &Kinematics,
+        committed: &Self::State,
+    ) -> Result<Response, MaterialError> {
+        let mut scratch = committed.clone();
+        self.evaluate(gp, kin, committed, &mut scratch)
+    }
+
     /// Names of the history scalars written to the Gauss-point output.
     fn history_names(&self) -> Vec<&'static str> {
         Vec::new()

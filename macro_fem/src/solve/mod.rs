@@ -14,7 +14,7 @@ mod schur;
 
 use crate::assembly::{self, Assembled, GaussFailure, Model, Pattern};
 use crate::error::FemError;
-use crate::material::{GaussPointId, Material};
+use crate::material::{Formulation, GaussPointId, Kinematics, Material};
 use linear::{LinearSolver, Ordering};
 use nalgebra::DMatrix;
 
@@ -759,6 +759,81 @@ impl<'a, M: Material> Solver<'a, M> {
             }
         }
         out
+    }
+
+    /// The localization indicator of every Gauss point at the converged state, in the order
+    /// of [`Self::gauss_output`] ([`Self::localization_at`]); empty unless every point has one.
+    pub fn localization(&self) -> Vec<crate::localization::Localization> {
+        let m = self.model;
+        let ngp = m.rule.len();
+        let nd = m.nd();
+        let mut ue = vec![0.0; nd];
+        let mut out = Vec::with_capacity(m.n_gauss());
+        for (k, e) in m.elements.iter().enumerate() {
+            let xs: Vec<[f64; 2]> = e.nodes.iter().map(|&n| m.nodes[n]).collect();
+            let scale = crate::element::size_scale(&xs);
+            let bbar = assembly::bbar_operator(m, k, &xs);
+            for (o, &d) in ue.iter_mut().zip(&e.dofs) {
+                *o = self.u[d];
+            }
+            for q in 0..ngp {
+                let Ok(pd) =
+                    crate::element::eval_point(&m.etype, &xs, m.rule.points[q], e.id, scale)
+                else {
+                    continue;
+                };
+                let gp = GaussPointId {
+                    element: k,
+                    element_id: e.id,
+                    point: q,
+                    index: k * ngp + q,
+                    x: pd.x,
+                };
+                let kin = assembly::kinematics(m, &pd, &ue, bbar.as_ref());
+                match self.localization_at(&gp, &kin, &self.committed[k * ngp + q]) {
+                    Some(l) => out.push(l),
+                    None => return Vec::new(),
+                }
+            }
+        }
+        out
+    }
+
+    /// The localization indicator ([`crate::localization::scan`]) of point `gp` at the
+    /// kinematics `kin` of its `committed` state: its bifurcation tangent
+    /// ([`Material::bifurcation_response`]) against its tangent at zero strain from its initial
+    /// history (the elastic one); `None` where either is not available or the elastic one is
+    /// not strongly elliptic.
+    fn localization_at(
+        &self,
+        gp: &GaussPointId,
+        kin: &Kinematics,
+        committed: &M::State,
+    ) -> Option<crate::localization::Localization> {
+        let f = self.material.formulation();
+        let zero = match f {
+            Formulation::Classical => Kinematics::Classical { h: [[0.0; 2]; 2] },
+            Formulation::Micropolar => Kinematics::Micropolar {
+                h: [[0.0; 2]; 2],
+                phi: 0.0,
+                kappa: [0.0; 2],
+            },
+            Formulation::Gradient => Kinematics::Gradient {
+                h: [[0.0; 2]; 2],
+                g: [[[0.0; 2]; 2]; 2],
+            },
+        };
+        let init = self.material.initial_state(gp);
+        let mut scratch = init.clone();
+        let elastic = self
+            .material
+            .evaluate(gp, &zero, &init, &mut scratch)
+            .ok()?;
+        let r = self
+            .material
+            .bifurcation_response(gp, kin, committed)
+            .ok()?;
+        crate::localization::scan(f, &r.tangent, &elastic.tangent).ok()
     }
 }
 
