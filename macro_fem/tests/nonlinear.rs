@@ -207,16 +207,21 @@ fn arclength_traces_snap_back() {
     );
 }
 
-/// Newton on the regularized softening layer: every step converges, and the residual drops
-/// superlinearly once it is small (consistent tangent).
-#[test]
-fn newton_converges_fast_with_the_consistent_tangent() {
+/// The softening layer of `layer_problem(0.02)` on 1 × 20 Q4/Q4 elements: its law and model.
+fn layer_of_20() -> (macro_fem::material::MicropolarDamage, Model) {
     let p = layer_problem(0.02);
     let et = ElementType::parse("Q4/Q4").unwrap();
     let mesh =
         structured::rectangle(et.cell_kind(), [0.0; 2], [0.1, 1.0], [1, 20], [1.0, 1.0]).unwrap();
-    let mat = p.material();
     let model = Model::new(mesh, et, mat_formulation(), &p.bc()).unwrap();
+    (p.material(), model)
+}
+
+/// Newton on the regularized softening layer: every step converges, and the residual drops
+/// superlinearly once it is small (consistent tangent).
+#[test]
+fn newton_converges_fast_with_the_consistent_tangent() {
+    let (mat, model) = layer_of_20();
     let mut s = Solver::new(&model, &mat, SolverOptions::default()).unwrap();
     // Pre-peak and into softening (displacement control; the regularized layer does not snap back here).
     s.solve_to(0.14, 28, |_, _| {}).unwrap();
@@ -255,12 +260,7 @@ fn mat_formulation() -> macro_fem::material::Formulation {
 /// factors gives bitwise the same displacements and history.
 #[test]
 fn rejected_steps_restore_history_bitwise() {
-    let p = layer_problem(0.02);
-    let et = ElementType::parse("Q4/Q4").unwrap();
-    let mesh =
-        structured::rectangle(et.cell_kind(), [0.0; 2], [0.1, 1.0], [1, 20], [1.0, 1.0]).unwrap();
-    let mat = p.material();
-    let model = Model::new(mesh, et, mat_formulation(), &p.bc()).unwrap();
+    let (mat, model) = layer_of_20();
     let opts = SolverOptions {
         max_iterations: 4,
         ..Default::default()
@@ -283,12 +283,7 @@ fn rejected_steps_restore_history_bitwise() {
 /// checkpoint's.
 #[test]
 fn a_restored_checkpoint_is_bitwise_the_state_it_saved() {
-    let p = layer_problem(0.02);
-    let et = ElementType::parse("Q4/Q4").unwrap();
-    let mesh =
-        structured::rectangle(et.cell_kind(), [0.0; 2], [0.1, 1.0], [1, 20], [1.0, 1.0]).unwrap();
-    let mat = p.material();
-    let model = Model::new(mesh, et, mat_formulation(), &p.bc()).unwrap();
+    let (mat, model) = layer_of_20();
     let opts = SolverOptions::default();
     let mut a = Solver::new(&model, &mat, opts).unwrap();
     a.solve_to(0.04, 4, |_, _| {}).unwrap();

@@ -697,18 +697,16 @@ impl<'a, M: Material> Solver<'a, M> {
         !(self.factor_valid && self.material.is_linear())
     }
 
-    /// Per-Gauss-point output at the converged state: positions, stress T (4), couple stress
-    /// M (2) and the history scalars.
-    pub fn gauss_output(&self) -> GaussOutput {
+    /// Calls `f` with every Gauss point of the converged state whose geometry evaluates: the
+    /// point, its data and its kinematics at `u` (in element and quadrature order, the index
+    /// of the history vectors).
+    fn for_each_point(
+        &self,
+        mut f: impl FnMut(&GaussPointId, &crate::element::PointData, &Kinematics),
+    ) {
         let m = self.model;
         let ngp = m.rule.len();
-        let mut out = GaussOutput {
-            history_names: self.material.history_names(),
-            ..Default::default()
-        };
-        let mut trial = self.committed.clone();
-        let nd = m.nd();
-        let mut ue = vec![0.0; nd];
+        let mut ue = vec![0.0; m.nd()];
         for (k, e) in m.elements.iter().enumerate() {
             let xs: Vec<[f64; 2]> = e.nodes.iter().map(|&n| m.nodes[n]).collect();
             let scale = crate::element::size_scale(&xs);
@@ -730,73 +728,65 @@ impl<'a, M: Material> Solver<'a, M> {
                     x: pd.x,
                 };
                 let kin = assembly::kinematics(m, &pd, &ue, bbar.as_ref());
-                let Ok(r) = self.material.evaluate(
-                    &gp,
-                    &kin,
-                    &self.committed[k * ngp + q],
-                    &mut trial[k * ngp + q],
-                ) else {
-                    continue;
-                };
-                out.x.push(pd.x);
-                out.element_id.push(e.id);
-                out.point.push(q);
-                out.area.push(m.rule.weights[q] * pd.det_j);
-                let t = r.t();
-                out.stress
-                    .extend_from_slice(&[t[0][0], t[0][1], t[1][0], t[1][1]]);
-                let mm = r.m();
-                out.couple.extend_from_slice(&mm);
-                if r.n == 10 {
-                    // Second gradient: Q and G = sym₂₃ ∇ψ (stored components).
-                    let mut e = [0.0; crate::material::MAX_STRAIN];
-                    kin.strain(&mut e);
-                    out.double_stress.extend_from_slice(&r.stress[4..10]);
-                    out.strain_gradient.extend_from_slice(&e[4..10]);
-                }
-                self.material
-                    .history_values(&self.committed[k * ngp + q], &mut out.history);
+                f(&gp, &pd, &kin);
             }
         }
+    }
+
+    /// Per-Gauss-point output at the converged state: positions, stress T (4), couple stress
+    /// M (2) and the history scalars.
+    pub fn gauss_output(&self) -> GaussOutput {
+        let m = self.model;
+        let mut out = GaussOutput {
+            history_names: self.material.history_names(),
+            ..Default::default()
+        };
+        let mut trial = self.committed.clone();
+        self.for_each_point(|gp, pd, kin| {
+            let i = gp.index;
+            let Ok(r) = self
+                .material
+                .evaluate(gp, kin, &self.committed[i], &mut trial[i])
+            else {
+                return;
+            };
+            out.x.push(pd.x);
+            out.element_id.push(gp.element_id);
+            out.point.push(gp.point);
+            out.area.push(m.rule.weights[gp.point] * pd.det_j);
+            let t = r.t();
+            out.stress
+                .extend_from_slice(&[t[0][0], t[0][1], t[1][0], t[1][1]]);
+            let mm = r.m();
+            out.couple.extend_from_slice(&mm);
+            if r.n == 10 {
+                // Second gradient: Q and G = sym₂₃ ∇ψ (stored components).
+                let mut e = [0.0; crate::material::MAX_STRAIN];
+                kin.strain(&mut e);
+                out.double_stress.extend_from_slice(&r.stress[4..10]);
+                out.strain_gradient.extend_from_slice(&e[4..10]);
+            }
+            self.material
+                .history_values(&self.committed[i], &mut out.history);
+        });
         out
     }
 
     /// The localization indicator of every Gauss point at the converged state, in the order
     /// of [`Self::gauss_output`] ([`Self::localization_at`]); empty unless every point has one.
     pub fn localization(&self) -> Vec<crate::localization::Localization> {
-        let m = self.model;
-        let ngp = m.rule.len();
-        let nd = m.nd();
-        let mut ue = vec![0.0; nd];
-        let mut out = Vec::with_capacity(m.n_gauss());
-        for (k, e) in m.elements.iter().enumerate() {
-            let xs: Vec<[f64; 2]> = e.nodes.iter().map(|&n| m.nodes[n]).collect();
-            let scale = crate::element::size_scale(&xs);
-            let bbar = assembly::bbar_operator(m, k, &xs);
-            for (o, &d) in ue.iter_mut().zip(&e.dofs) {
-                *o = self.u[d];
+        let mut out = Vec::with_capacity(self.model.n_gauss());
+        let mut complete = true;
+        self.for_each_point(|gp, _, kin| {
+            if !complete {
+                return;
             }
-            for q in 0..ngp {
-                let Ok(pd) =
-                    crate::element::eval_point(&m.etype, &xs, m.rule.points[q], e.id, scale)
-                else {
-                    continue;
-                };
-                let gp = GaussPointId {
-                    element: k,
-                    element_id: e.id,
-                    point: q,
-                    index: k * ngp + q,
-                    x: pd.x,
-                };
-                let kin = assembly::kinematics(m, &pd, &ue, bbar.as_ref());
-                match self.localization_at(&gp, &kin, &self.committed[k * ngp + q]) {
-                    Some(l) => out.push(l),
-                    None => return Vec::new(),
-                }
+            match self.localization_at(gp, kin, &self.committed[gp.index]) {
+                Some(l) => out.push(l),
+                None => complete = false,
             }
-        }
-        out
+        });
+        if complete { out } else { Vec::new() }
     }
 
     /// The localization indicator ([`crate::localization::scan`]) of point `gp` at the
