@@ -594,6 +594,30 @@ fn shipped_gradient_scene_peaks_and_localizes() {
     );
     assert!(final_over_peak < 0.6, "no softening: {final_over_peak}");
     assert!(width < 1.0, "band {width} cm wide across a 4 cm specimen");
+    // The localization indicator of the gradient RVEs' first-gradient block at the peak: as in
+    // the micropolar default, the most degraded tangent's band line lies along the band
+    // (measured 84.8° against the fitted 87.2°, ratio 5.2e-3).
+    let steps = s["steps"].as_array().unwrap();
+    let peak = steps
+        .iter()
+        .max_by(|a, b| {
+            a["force"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["force"].as_f64().unwrap())
+        })
+        .unwrap();
+    let ratio = peak["min_acoustic_ratio"].as_f64().unwrap();
+    let critical = peak["critical_band_angle_deg"].as_f64().unwrap();
+    let fitted = f(&s, "band_angle_to_axis_deg");
+    assert!(
+        ratio > 0.0 && ratio < 0.05,
+        "acoustic ratio at the peak {ratio}"
+    );
+    assert!(
+        (critical - fitted).abs() < 10.0,
+        "critical band line {critical}° against the band {fitted}°"
+    );
 }
 
 /// Bad input → exit 2 naming the key: a macro formulation that does not match the RVEs (a
