@@ -182,13 +182,16 @@ fn default_scene_peaks_softens_and_localizes() {
     // most of their acoustic stiffness, and the critical band line of the most degraded one
     // lies along the band the macro solution formed (measured 84.4° against 86.0°).
     let at_peak = &steps[ipk - 1];
-    let ratio = at_peak["min_acoustic_ratio"].as_f64().unwrap();
-    let critical = at_peak["critical_band_angle_deg"].as_f64().unwrap();
-    let fitted = f(&s, "band_angle_to_axis_deg");
-    assert!(
-        ratio > 0.0 && ratio < 1e-2,
-        "acoustic ratio at the peak {ratio}"
-    );
+    critical_line_along_the_band(&s, at_peak, 1e-2);
+}
+
+/// At the step `st` of the run `s`: the smallest acoustic ratio of the damaged RVEs lies in
+/// (0, `below`), and their critical band line within 10° of the band the run fitted.
+fn critical_line_along_the_band(s: &serde_json::Value, st: &serde_json::Value, below: f64) {
+    let ratio = st["min_acoustic_ratio"].as_f64().unwrap();
+    let critical = st["critical_band_angle_deg"].as_f64().unwrap();
+    let fitted = f(s, "band_angle_to_axis_deg");
+    assert!(ratio > 0.0 && ratio < below, "acoustic ratio {ratio}");
     assert!(
         (critical - fitted).abs() < 10.0,
         "critical band line {critical}° against the band {fitted}°"
@@ -198,8 +201,8 @@ fn default_scene_peaks_softens_and_localizes() {
 /// The event path's first increment is blind (λ = 0 gives no scale to aim with). With
 /// `phi_max_deg = 0.05` the first bond fails at a sixth of the default's strain, before that
 /// increment ends: the step is taken again from λ = 0 to the first failure instead of breaking
-/// every bond it passed (before the fix: 8878 bonds in the first pass, at λ = 0.05). The first failure then lies where small elastic increments
-/// (Δλ ≤ 0.0005, 40 steps to reach it) find it, and the same number of bonds break there
+/// every bond it passed (before the fix: 8878 bonds in the first pass, at λ = 0.05). The first
+/// failure then lies where small elastic increments (Δλ ≤ 0.0005, 40 steps to reach it) find it, and the same number of bonds break there
 /// (measured: λ_c = 0.019551 against the small increments' (0.0195, 0.0200], 8 bonds each).
 #[test]
 fn a_first_increment_past_the_first_failure_is_aimed_back() {
@@ -607,17 +610,7 @@ fn shipped_gradient_scene_peaks_and_localizes() {
                 .total_cmp(&b["force"].as_f64().unwrap())
         })
         .unwrap();
-    let ratio = peak["min_acoustic_ratio"].as_f64().unwrap();
-    let critical = peak["critical_band_angle_deg"].as_f64().unwrap();
-    let fitted = f(&s, "band_angle_to_axis_deg");
-    assert!(
-        ratio > 0.0 && ratio < 0.05,
-        "acoustic ratio at the peak {ratio}"
-    );
-    assert!(
-        (critical - fitted).abs() < 10.0,
-        "critical band line {critical}° against the band {fitted}°"
-    );
+    critical_line_along_the_band(&s, peak, 0.05);
 }
 
 /// Bad input → exit 2 naming the key: a macro formulation that does not match the RVEs (a
