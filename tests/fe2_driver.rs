@@ -526,3 +526,22 @@ fn the_iteration_hook_sees_every_residual() {
         assert_eq!(last.iteration + 1, rep.residuals.len());
     }
 }
+
+/// The same with periodic RVEs (`rve.boundary = "periodic"`), every RVE solved: the constraints
+/// of the periodic cell and its stress from the images' forces drive the macro solve exactly as
+/// their condensed moduli do as a law.
+#[test]
+fn elastic_fe2_with_periodic_rves_equals_the_condensed_linear_law() {
+    let mut sets = SMALL.to_vec();
+    sets.push("rve.boundary=periodic");
+    let mut su = setup(2, &sets);
+    let lam = 0.03;
+    let lin = condensed_moduli(&su.material);
+    assert!(su.material.drop_linear_cache());
+    let (err, err_r, _) = fe2_against_law(&su, &lin, lam);
+    eprintln!(
+        "elastic FE² with periodic RVEs vs condensed law: max |Δu|/max |u| = {err:.3e}, reaction {err_r:.3e}"
+    );
+    assert!(err <= 1e-8, "displacements differ by {err:.3e}");
+    assert!(err_r <= 1e-8, "reactions differ by {err_r:.3e}");
+}

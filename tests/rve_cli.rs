@@ -278,20 +278,22 @@ fn mismatched_formulation_and_rve_type_is_exit_2() {
         &gradient_probe(&beam, &["--H", "0.001,0,0,0", "--kappa", "0.001,0"]),
         &["--kappa", "gradient"],
     );
-    // Minimal boundary conditions exist for the micropolar order only.
-    exit2(
-        &[
-            "rve",
-            &beam,
-            "--set",
-            "rve.order=\"gradient\"",
-            "--set",
-            "rve.boundary=\"minimal\"",
-            "--H",
-            "0.001,0,0,0",
-        ],
-        &["rve.boundary"],
-    );
+    // Minimal and periodic boundary conditions exist for the micropolar order only.
+    for boundary in ["minimal", "periodic"] {
+        exit2(
+            &[
+                "rve",
+                &beam,
+                "--set",
+                "rve.order=\"gradient\"",
+                "--set",
+                &format!("rve.boundary=\"{boundary}\""),
+                "--H",
+                "0.001,0,0,0",
+            ],
+            &["rve.boundary", boundary, "micropolar"],
+        );
+    }
     // A micropolar macro formulation with gradient RVEs (`fedem run`, kind = "fe2").
     exit2(
         &[

@@ -456,7 +456,8 @@ pub fn gauss_grid(model: &Model, material: &RveMaterial, states: &[RveState]) ->
 
 /// The particles of one RVE in its committed state (RVE frame, centred on its centroid):
 /// polygon cells with the fluctuation vector, rotation, boundary flag; then one line per
-/// bond (cell field `broken`). Particle cells have `kind` 0, bonds `kind` 1.
+/// bond (cell field `broken`). Particle cells have `kind` 0, bonds `kind` 1, and the images of
+/// a periodic cell (copies of members across its boundary) `kind` 2.
 pub fn rve_grid(material: &RveMaterial, index: usize, state: &RveState) -> Grid {
     let real = material.realization(index);
     let m = real.order.m();
@@ -488,7 +489,7 @@ pub fn rve_grid(material: &RveMaterial, index: usize, state: &RveState) -> Grid 
         rot.push(q[3 * p + 2]);
         bnd.push(f64::from(u8::from(is_boundary[p])));
         broken.push(0.0);
-        kind.push(0.0);
+        kind.push(if p < real.n_members() { 0.0 } else { 2.0 });
     }
     for (k, b) in real.model.bonds().iter().enumerate() {
         let base = g.points.len();
@@ -813,7 +814,8 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         "rve".into(),
         json!({
             "size": spec.size,
-            "particles": real.len(),
+            "particles": real.n_members(),
+            "images": real.images.len(),
             "bonds": real.model.n_bonds(),
             "boundary_particles": real.boundary.len(),
             "volume_cm2": real.volume,
@@ -821,6 +823,7 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
             "seed": sc.seed,
             "kinematics": sc.rve.kinematics,
             "solver": sc.rve.solver,
+            "boundary": spec.boundary.name(),
         }),
     );
     let fallbacks = c.fallbacks.load(Ordering::Relaxed);
@@ -968,7 +971,7 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                 model.elements.len(),
                 model.n_gauss(),
                 spec.size,
-                real.len(),
+                real.n_members(),
                 s.reports.len(),
                 peak,
                 broken,

@@ -59,10 +59,7 @@ fn assert_measures_are_sigma(r: &RveResponse, real: &Realization, what: &str) {
             r.sigma
         );
     }
-    let mn = r.sigma[5]
-        .abs()
-        .max(r.sigma[6].abs())
-        .max(tn * real.rve.radius);
+    let mn = r.sigma[5].abs().max(r.sigma[6].abs()).max(tn * real.radius);
     assert!(
         (r.m[0] - r.sigma[5]).abs() <= 1e-12 * mn && (r.m[1] - r.sigma[6]).abs() <= 1e-12 * mn,
         "{what}: M vs Σ"
@@ -237,7 +234,7 @@ fn rigid_rotation_of_an_interface_rve_is_stress_free() {
     );
     let t_ref = rs.t[0][0].abs();
     let t_max = r.t.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
-    let m_max = r.m[0].abs().max(r.m[1].abs()) / real.rve.radius;
+    let m_max = r.m[0].abs().max(r.m[1].abs()) / real.radius;
     println!(
         "rigid rotation θ = {th}: |T| ≤ {t_max:.2e}, |M|/R ≤ {m_max:.2e}; T11 of ε = θ: {t_ref:.3e}"
     );

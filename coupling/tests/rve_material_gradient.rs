@@ -62,7 +62,7 @@ fn generic(r: f64) -> [f64; 10] {
 fn gradient_rve_material_is_work_conjugate_and_its_tangent_is_the_derivative() {
     let m = material();
     assert_eq!(m.formulation(), Formulation::Gradient);
-    let r = m.realization(0).rve.radius;
+    let r = m.realization(0).radius;
     let w = Formulation::Gradient.work_weights();
     let e = generic(r);
     let resp = respond(&m, &e);

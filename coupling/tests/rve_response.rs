@@ -62,10 +62,7 @@ fn check(real: &Realization, spec: &RveSpec, g: &[f64; 10], from: &Configuration
         );
     }
     if real.order == Order::Micropolar {
-        let mn = r.sigma[5]
-            .abs()
-            .max(r.sigma[6].abs())
-            .max(tn * real.rve.radius);
+        let mn = r.sigma[5].abs().max(r.sigma[6].abs()).max(tn * real.radius);
         assert!(
             (r.m[0] - r.sigma[5]).abs() <= 1e-12 * mn && (r.m[1] - r.sigma[6]).abs() <= 1e-12 * mn
         );
@@ -185,6 +182,47 @@ fn condensed_tangent_equals_central_differences_gradient() {
     );
 }
 
+/// The periodic cell: its tangent is the condensation with the periodic constraints and the
+/// mean-rotation row; a wrong constraint right-hand side (an image following its member
+/// without `H s`, or `κ·s`) or a stress over the members only shows at O(1).
+#[test]
+fn condensed_tangent_equals_central_differences_periodic_boundary() {
+    let spec = RveSpec {
+        boundary: coupling::rve::Boundary::Periodic,
+        ..beam_spec(5)
+    };
+    let mut real = Realization::build(&spec, 7).unwrap();
+    let v = Configuration::virgin(&real);
+    let g = generic_g(0.01);
+    let (lin, _) = eval(&real, &spec, None, &g, &v);
+    assert!(
+        lin.linear,
+        "the intact periodic cell takes the linear-cache path"
+    );
+    check(&real, &spec, &g, &v, "periodic, elastic (linear cache)");
+    real.linear = None;
+    let (full, cfg) = eval(&real, &spec, None, &g, &v);
+    assert!(cfg.is_periodic(&real, 1e-14), "images follow their members");
+    let sc = coordinate_scale(&real);
+    let d = rel_max(&lin.tangent, &full.tangent, &sc);
+    assert!(d < 1e-12, "linear cache vs condensation: {d:e}");
+    check(&real, &spec, &g, &v, "periodic, elastic (condensation)");
+    let cfg = damaged(&real, &spec, &generic_g(0.03));
+    assert!(
+        cfg.is_periodic(&real, 1e-12),
+        "damaged: images follow their members"
+    );
+    let (r, _) = eval(&real, &spec, None, &generic_g(-0.01), &cfg);
+    assert!(r.contacts > 0, "the compression closes contacts");
+    check(
+        &real,
+        &spec,
+        &generic_g(-0.01),
+        &cfg,
+        "periodic, damaged + contact",
+    );
+}
+
 fn tnorm(t: &[[f64; 2]; 2]) -> f64 {
     (t[0][0].powi(2) + t[0][1].powi(2) + t[1][0].powi(2) + t[1][1].powi(2)).sqrt()
 }
@@ -204,6 +242,8 @@ fn rigid_rotation_gives_zero_stress() {
         (5, 7, coupling::rve::Boundary::Affine),
         (7, 8, coupling::rve::Boundary::Affine),
         (7, 8, coupling::rve::Boundary::Minimal),
+        (5, 7, coupling::rve::Boundary::Periodic),
+        (7, 8, coupling::rve::Boundary::Periodic),
     ] {
         let spec = RveSpec {
             boundary,
@@ -226,7 +266,7 @@ fn rigid_rotation_gives_zero_stress() {
         for (what, from) in [("intact", &v), ("damaged", &c0)] {
             let (r, _) = eval(&real, &spec, None, &rigid, from);
             let t = tnorm(&r.t) / t_ref;
-            let m = r.m[0].hypot(r.m[1]) / real.rve.radius / t_ref;
+            let m = r.m[0].hypot(r.m[1]) / real.radius / t_ref;
             println!(
                 "RVE_{size} seed {seed} {boundary:?} {what}: |T|/|T_ref| = {t:.2e}, |M|/(R|T_ref|) = {m:.2e}"
             );
@@ -234,7 +274,7 @@ fn rigid_rotation_gives_zero_stress() {
             assert!(
                 r.sigma
                     .iter()
-                    .all(|s| s.abs() <= 1e-12 * t_ref * real.rve.radius)
+                    .all(|s| s.abs() <= 1e-12 * t_ref * real.radius)
             );
         }
     }
@@ -356,7 +396,7 @@ fn pure_curvature_gives_couple_stress_and_no_symmetric_stress() {
         };
         let real = Realization::build(&spec, seed).unwrap();
         let v = Configuration::virgin(&real);
-        let rr = real.rve.radius;
+        let rr = real.radius;
         let (re, _) = eval(
             &real,
             &spec,

@@ -193,7 +193,8 @@ pub fn probes(plan: &Plan, amplitude: f64) -> Result<Outcome, MeasureError> {
         let an = fit_general(&samples).map(|(c, b)| anisotropy(&c, &b, m));
         rows.push(json!({
             "seed": seed,
-            "particles": real.len(),
+            "particles": real.n_members(),
+            "images": real.images.len(),
             "bonds": real.model.bonds().len(),
             "boundary_particles": real.boundary.len(),
             "volume": num(real.volume),

@@ -266,7 +266,8 @@ pub fn rve(args: &RveArgs) -> Result<()> {
         .collect();
     out.insert("events".into(), Value::Array(events?));
     out.insert("contacts".into(), json!(resp.contacts));
-    out.insert("particles".into(), json!(real.len()));
+    out.insert("particles".into(), json!(real.n_members()));
+    out.insert("images".into(), json!(real.images.len()));
     out.insert("bonds".into(), json!(real.model.n_bonds()));
     out.insert("boundary_particles".into(), json!(real.boundary.len()));
     out.insert("volume".into(), num(real.volume, "volume")?);
@@ -291,7 +292,7 @@ pub fn rve(args: &RveArgs) -> Result<()> {
             spec.size,
             loaded.name,
             sc.seed,
-            real.len(),
+            real.n_members(),
             real.model.n_bonds(),
             real.boundary.len(),
             real.volume

@@ -67,7 +67,11 @@ pub fn micropolar_stress(
         centre: Some(real.centroid),
     };
     let mut loads = Loads::default();
-    let avg = micropolar(&real.rve, &real.assembly, &state, &inter, &opts, &mut loads);
+    let Some(rve) = &real.rve else {
+        // A periodic cell is not cut: its T and M are the rows of Σ (`periodic` module doc).
+        return ([[0.0; 2]; 2], [0.0; 2]);
+    };
+    let avg = micropolar(rve, &real.assembly, &state, &inter, &opts, &mut loads);
     (
         [
             [avg.t[(0, 0)], avg.t[(0, 1)]],

@@ -60,6 +60,7 @@
 pub mod average;
 pub mod implicit;
 pub mod material;
+pub mod periodic;
 pub mod relax;
 pub mod tangent;
 
@@ -131,6 +132,9 @@ pub enum Boundary {
     Affine,
     /// Only the boundary averages (9.21) are prescribed.
     Minimal,
+    /// A periodic cell ([`periodic`]): the fluctuations of the members and of their images
+    /// across the cell boundary are equal.
+    Periodic,
 }
 
 impl Boundary {
@@ -138,6 +142,7 @@ impl Boundary {
         match self {
             Boundary::Affine => "affine",
             Boundary::Minimal => "minimal",
+            Boundary::Periodic => "periodic",
         }
     }
 }
@@ -251,11 +256,18 @@ pub struct Realization {
     pub seed: u64,
     pub order: Order,
     pub model: StaticModel,
-    /// The homogenization's view: the generated assembly and the RVE cut from it.
+    /// The homogenization's view: the generated assembly and the RVE cut from it (`None` for
+    /// a periodic cell, which is not cut; its assembly is the tessellation of the 3 × 3 tiling).
     pub assembly: Assembly,
-    pub rve: Rve,
-    /// Assembly index of every member (the model's particle k is `members[k]`).
+    pub rve: Option<Rve>,
+    /// Assembly index of every particle of the model (the model's particle k is
+    /// `members[k]`): the members, then for a periodic cell the images.
     pub members: Vec<usize>,
+    /// A periodic cell's images: model particle `len() - images.len() + i` is the member
+    /// `images[i].master` translated by `images[i].shift` (empty otherwise).
+    pub images: Vec<periodic::Image>,
+    /// Radius of the RVE: the circle it is cut by, or half the side of a periodic cell (cm).
+    pub radius: f64,
     /// Boundary particles (model indices), in polygon order.
     pub boundary: Vec<usize>,
     pub boundary_kind: Boundary,
@@ -350,6 +362,9 @@ impl Realization {
         if !(spec.spacing.is_finite() && spec.spacing > 0.0) {
             return Err(spec_err("spacing", "must be a finite length > 0"));
         }
+        if spec.boundary == Boundary::Periodic {
+            return periodic::build(spec, seed);
+        }
         let nside = spec.size as f64 + 4.0;
         let half = 0.5 * nside * spec.spacing;
         let region = Region::Rectangle {
@@ -393,31 +408,7 @@ impl Realization {
                 }
             }
         }
-        let params = StaticsParams {
-            beam: match spec.cohesion {
-                Cohesion::Beam { material, .. } => Some(material),
-                Cohesion::Interface { .. } | Cohesion::None => None,
-            },
-            contact_stiffness: spec.contact_stiffness,
-            kinematics: spec.kinematics,
-        };
-        let model_err = |e: micro_dem::statics::ModelError| {
-            spec_err(
-                match e {
-                    micro_dem::statics::ModelError::ContactStiffness(_) => "contact.E_p",
-                    micro_dem::statics::ModelError::Interface { .. }
-                    | micro_dem::statics::ModelError::InterfaceSetup(_) => "interface",
-                    _ => "beam",
-                },
-                e.to_string(),
-            )
-        };
-        let mut model = StaticModel::new(&polys, &bonds, params).map_err(model_err)?;
-        if let Cohesion::Interface { params, n_ip } = spec.cohesion {
-            model = model
-                .with_interfaces(&edges, &vec![params; edges.len()], n_ip)
-                .map_err(model_err)?;
-        }
+        let model = static_model(spec, &polys, &bonds, &edges)?;
         let boundary: Vec<usize> = rve.boundary_local.clone();
         let area: f64 = model.areas().iter().sum();
         let centroid = model
@@ -462,6 +453,7 @@ impl Realization {
                     "minimal boundary conditions are implemented for the micropolar order only; use boundary = \"affine\" with order = \"gradient\"",
                 ));
             }
+            (Boundary::Periodic, _) => unreachable!("built by periodic::build"),
         };
         let a_p = map_of(pres.fixed());
         let stress_dofs: Vec<usize> = boundary
@@ -488,8 +480,10 @@ impl Realization {
             volume: rve.v2,
             model,
             assembly,
-            rve,
+            radius: rve.radius,
+            rve: Some(rve),
             members,
+            images: Vec::new(),
             boundary,
             boundary_kind: spec.boundary,
             pres,
@@ -505,13 +499,19 @@ impl Realization {
             pattern: None,
             pool: Mutex::new(Vec::new()),
         };
-        if r.constraints.is_none() && !r.model.bonds().is_empty() {
-            r.pattern = SparsePattern::new(&r.model, &r.pres).map(Arc::new);
-        }
-        if spec.kinematics == BondKinematics::Linear && !r.model.bonds().is_empty() {
-            r.linear = tangent::linear_cache(&r);
-        }
+        r.finish(spec);
         Ok(r)
+    }
+
+    /// The sparse interior pattern (affine boundaries with beams) and the linear response of
+    /// the intact realization (small-displacement beams).
+    fn finish(&mut self, spec: &RveSpec) {
+        if self.constraints.is_none() && !self.model.bonds().is_empty() {
+            self.pattern = SparsePattern::new(&self.model, &self.pres).map(Arc::new);
+        }
+        if spec.kinematics == BondKinematics::Linear && !self.model.bonds().is_empty() {
+            self.linear = tangent::linear_cache(self);
+        }
     }
 
     /// Number of particles.
@@ -573,7 +573,8 @@ impl Realization {
     /// RMS over the particles of the displacement fluctuation `|u − u_affine|` (cm).
     pub fn fluctuation_norm(&self, q: &[f64], g: &[f64]) -> f64 {
         let mut s = 0.0;
-        for (p, x) in self.x.iter().enumerate() {
+        let n = self.n_members();
+        for (p, x) in self.x.iter().enumerate().take(n) {
             let u1: f64 = affine_row(self.order, *x, 0)
                 .iter()
                 .zip(g)
@@ -586,8 +587,44 @@ impl Realization {
                 .sum();
             s += (q[3 * p] - u1).powi(2) + (q[3 * p + 1] - u2).powi(2);
         }
-        (s / self.len() as f64).sqrt()
+        (s / n as f64).sqrt()
     }
+}
+
+/// The force model of the particles `polys` with the beams `bonds` (`(i, j, h_b)`) or the
+/// interfaces on `edges` (`(i, j, a, b)`), as the cohesion of `spec` says, and its contacts.
+pub(crate) fn static_model(
+    spec: &RveSpec,
+    polys: &[micro_dem::geometry::Polygon],
+    bonds: &[(usize, usize, f64)],
+    edges: &[(usize, usize, Vec2, Vec2)],
+) -> Result<StaticModel, SpecError> {
+    let params = StaticsParams {
+        beam: match spec.cohesion {
+            Cohesion::Beam { material, .. } => Some(material),
+            Cohesion::Interface { .. } | Cohesion::None => None,
+        },
+        contact_stiffness: spec.contact_stiffness,
+        kinematics: spec.kinematics,
+    };
+    let model_err = |e: micro_dem::statics::ModelError| {
+        spec_err(
+            match e {
+                micro_dem::statics::ModelError::ContactStiffness(_) => "contact.E_p",
+                micro_dem::statics::ModelError::Interface { .. }
+                | micro_dem::statics::ModelError::InterfaceSetup(_) => "interface",
+                _ => "beam",
+            },
+            e.to_string(),
+        )
+    };
+    let mut model = StaticModel::new(polys, bonds, params).map_err(model_err)?;
+    if let Cohesion::Interface { params, n_ip } = spec.cohesion {
+        model = model
+            .with_interfaces(edges, &vec![params; edges.len()], n_ip)
+            .map_err(model_err)?;
+    }
+    Ok(model)
 }
 
 /// Row of the affine map for DOF component `c` (0: u1, 1: u2, 2: φ) of a particle at `x`.

@@ -356,6 +356,8 @@ pub fn full_response(
         *s /= real.volume;
     }
     let (t, mm, q) = match real.order {
+        // A periodic cell is not cut: T and M are the rows of Σ (`periodic` module doc).
+        Order::Micropolar if real.rve.is_none() => measures(real.order, &sigma),
         Order::Micropolar => {
             let (t, mm) = average::micropolar_stress(real, &coh, &con, real.contact_factor != 1.0);
             (t, mm, None)

@@ -15,6 +15,7 @@
 //!                                 # kinematics) | "corotational" (finite rotations)
 //! order = "micropolar"            # "micropolar" | "gradient"
 //! boundary = "affine"             # "affine" (w̃ = 0 on ∂R) | "minimal" (∮ w̃ ⊗ n = 0, (9.21))
+//!                                 # | "periodic" (a k × k periodic cell, w̃ periodic)
 //! adjust_volume = true            # contact stress adjusted by ∂R₁/∂R₂ (8.37)
 //! solver = "implicit"             # "implicit" (Newton; an intact linear RVE by its cached
 //!                                 # linear response) | "relax" (dynamic relaxation, always)
@@ -310,17 +311,20 @@ impl RveSection {
             ),
         );
         v.check(
-            ["affine", "minimal"].contains(&self.boundary.as_str()),
+            ["affine", "minimal", "periodic"].contains(&self.boundary.as_str()),
             "rve.boundary",
             format!(
-                "must be \"affine\" or \"minimal\" (got \"{}\")",
+                "must be \"affine\", \"minimal\" or \"periodic\" (got \"{}\")",
                 self.boundary
             ),
         );
         v.check(
-            !(self.boundary == "minimal" && self.order == "gradient"),
+            !(self.boundary != "affine" && self.order == "gradient"),
             "rve.boundary",
-            "minimal boundary conditions are implemented for the micropolar order only",
+            format!(
+                "{} boundary conditions are implemented for the micropolar order only",
+                self.boundary
+            ),
         );
         v.check(
             ["implicit", "relax"].contains(&self.solver.as_str()),
@@ -477,10 +481,10 @@ impl RveSection {
             } else {
                 Order::Micropolar
             },
-            boundary: if self.boundary == "minimal" {
-                Boundary::Minimal
-            } else {
-                Boundary::Affine
+            boundary: match self.boundary.as_str() {
+                "minimal" => Boundary::Minimal,
+                "periodic" => Boundary::Periodic,
+                _ => Boundary::Affine,
             },
             adjust_volume: self.adjust_volume,
             solver: SolverSpec {

@@ -94,7 +94,7 @@ pub fn rel_max(a: &[f64], b: &[f64], scale: &[f64]) -> f64 {
 /// Coordinate scales that make every column of g a boundary displacement of the same size:
 /// 1 for H (and φ̄), 1/R for κ, 1/R² for G (R the RVE radius).
 pub fn coordinate_scale(real: &Realization) -> Vec<f64> {
-    let r = real.rve.radius;
+    let r = real.radius;
     match real.order {
         coupling::rve::Order::Micropolar => vec![1.0, 1.0, 1.0, 1.0, 1.0, 1.0 / r, 1.0 / r],
         coupling::rve::Order::Gradient => {

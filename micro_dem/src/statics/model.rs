@@ -801,6 +801,14 @@ impl StaticModel {
         &self.pairs
     }
 
+    /// Keeps the contact candidates `(i, j)` for which `keep(i, j)` holds and drops the
+    /// others: a periodic cell, whose image particles stand in for members across the cell
+    /// boundary, must not let two images (or a member and the image of a pair already
+    /// represented the other way round) interact a second time.
+    pub fn retain_contact_candidates(&mut self, keep: impl Fn(usize, usize) -> bool) {
+        self.pairs.retain(|p| keep(p.i, p.j));
+    }
+
     /// Body-frame vertices of particle `k` (about its centroid, rotation 0).
     pub fn local_vertices(&self, k: usize) -> &[Vec2] {
         &self.local[k * self.stride..k * self.stride + self.nv[k] as usize]
