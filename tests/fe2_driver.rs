@@ -237,8 +237,20 @@ fn events_run(
 /// damaged regime (bonds broken).
 #[test]
 fn one_and_two_threads_give_bitwise_the_same_run() {
-    let a = setup(1, SMALL);
-    let b = setup(2, SMALL);
+    bitwise_on_one_and_two_threads(SMALL);
+}
+
+/// The same with periodic RVE_5 cells (their constrained solves and the images).
+#[test]
+fn one_and_two_threads_give_bitwise_the_same_run_with_periodic_rves() {
+    let mut sets = SMALL.to_vec();
+    sets.extend(["rve.boundary=periodic", "rve.size=5"]);
+    bitwise_on_one_and_two_threads(&sets);
+}
+
+fn bitwise_on_one_and_two_threads(sets: &[&str]) {
+    let a = setup(1, sets);
+    let b = setup(2, sets);
     let ra = with_threads(1, || events_run(&a, 14));
     let rb = with_threads(2, || events_run(&b, 14));
     let broken = fe2::broken_bonds(&ra.1);

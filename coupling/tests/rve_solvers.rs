@@ -48,11 +48,20 @@ const M_ROWS: [usize; 2] = [5, 6];
 /// within 1e-6 (the issue asks 1e-4: DR stops at a residual of 1e-9 F̄, so its stress error
 /// is ~1e-9 times the condition of the interior stiffness — measured 3e-11..1e-10), and the
 /// failure sequences — bond ids in order, over the whole path — are identical. After failures
-/// the states stay within 1e-6 as well (measured ≤ 3e-10).
+/// the states stay within 1e-6 as well (measured ≤ 3e-10). The periodic cell (RVE_5, its
+/// constraints in both solvers) the same way.
 #[test]
 fn implicit_and_relaxation_agree_along_a_loading_path() {
-    for (size, seed) in [(7, 7), (7, 11)] {
-        let spec = beam_spec(size);
+    use coupling::rve::Boundary;
+    for (size, seed, boundary) in [
+        (7, 7, Boundary::Affine),
+        (7, 11, Boundary::Affine),
+        (5, 7, Boundary::Periodic),
+    ] {
+        let spec = RveSpec {
+            boundary,
+            ..beam_spec(size)
+        };
         let rs = relax_spec(&spec, 1e-9);
         let real = Realization::build(&spec, seed).unwrap();
         let rule = rule_of(&spec);
@@ -96,7 +105,7 @@ fn implicit_and_relaxation_agree_along_a_loading_path() {
         }
         let ff = first_failure.expect("the path must reach bond failure");
         println!(
-            "RVE_{size} seed {seed}: first failure at step {ff}, {} failures; T, M relative difference {worst_before:.2e} before, {worst_after:.2e} after",
+            "RVE_{size} seed {seed} {boundary:?}: first failure at step {ff}, {} failures; T, M relative difference {worst_before:.2e} before, {worst_after:.2e} after",
             seq_i.len()
         );
         assert!(
