@@ -212,6 +212,9 @@ fn peak(sets: &[String], threads: usize) -> (f64, f64, usize) {
 enum Formulation {
     Micropolar,
     Gradient,
+    /// The micropolar coupling with periodic RVE cells (`rve.boundary = "periodic"`;
+    /// `--c-periodic`), against a fine reference with periodic cells.
+    MicropolarPeriodic,
 }
 
 impl Formulation {
@@ -219,21 +222,26 @@ impl Formulation {
         match self {
             Formulation::Micropolar => "micropolar",
             Formulation::Gradient => "second gradient",
+            Formulation::MicropolarPeriodic => "micropolar, periodic RVEs",
         }
     }
 
     fn element(self) -> &'static str {
         match self {
-            Formulation::Micropolar => "Q4/Q4",
+            Formulation::Micropolar | Formulation::MicropolarPeriodic => "Q4/Q4",
             Formulation::Gradient => "Q9F5L1",
         }
     }
 
     fn sets(self, nx: usize, size: u32) -> Vec<String> {
         let mut v = sets(nx, size);
-        if let Formulation::Gradient = self {
-            v.push("mesh.element=Q9F5L1".into());
-            v.push("rve.order=gradient".into());
+        match self {
+            Formulation::Gradient => {
+                v.push("mesh.element=Q9F5L1".into());
+                v.push("rve.order=gradient".into());
+            }
+            Formulation::MicropolarPeriodic => v.push("rve.boundary=periodic".into()),
+            Formulation::Micropolar => {}
         }
         v
     }
@@ -241,7 +249,7 @@ impl Formulation {
     /// Macro meshes (nx; ny = 2 nx) of the table.
     fn meshes(self) -> &'static [usize] {
         match self {
-            Formulation::Micropolar => &[4, 8, 16],
+            Formulation::Micropolar | Formulation::MicropolarPeriodic => &[4, 8, 16],
             Formulation::Gradient => &[2, 4, 8],
         }
     }
@@ -250,6 +258,9 @@ impl Formulation {
         match self {
             Formulation::Micropolar => &[5, 7, 9, 11, 13],
             Formulation::Gradient => &[5, 7, 9, 11],
+            // The periodic cell's saddle-point system is solved densely: RVE_13 (678
+            // unknowns) is the largest that stays practical (README, FE² RVE).
+            Formulation::MicropolarPeriodic => &[3, 5, 7, 9],
         }
     }
 
@@ -258,6 +269,7 @@ impl Formulation {
         match self {
             Formulation::Micropolar => (32, 19),
             Formulation::Gradient => (16, 19),
+            Formulation::MicropolarPeriodic => (32, 13),
         }
     }
 }
@@ -283,7 +295,9 @@ fn main() {
         .unwrap_or_else(|| PathBuf::from("scripts/bench/results/fe2"));
     std::fs::create_dir_all(&out).unwrap();
     let mut md = String::new();
-    let c_only = std::env::args().any(|a| a == "--c-only");
+    let periodic = std::env::args().any(|a| a == "--c-periodic");
+    let c_only = periodic || std::env::args().any(|a| a == "--c-only");
+    let suffix = if periodic { "_periodic" } else { "" };
     // (b)
     let mut csv = String::from(
         "element,nx,ny,gauss_points,rve_size,rve_particles,t_step_1thread_s,t_step_2threads_s,speedup,efficiency,efficiency_fastest,broken_bonds,rve_eval_s,macro_other_s,break_pass_s,critical_s,serial_fraction,predicted_efficiency,attainable_efficiency,two_core_throughput\n",
@@ -421,7 +435,12 @@ fn main() {
     md.push_str("| formulation | mesh | RVE | reaction (kN) | error | wall (s) | peak (kN) | error | wall (s) | bonds broken at the end |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let mut se_elastic: Vec<meshes::plot::Series> = Vec::new();
     let mut se_peak: Vec<meshes::plot::Series> = Vec::new();
-    for form in [Formulation::Micropolar, Formulation::Gradient] {
+    let forms: &[Formulation] = if periodic {
+        &[Formulation::MicropolarPeriodic]
+    } else {
+        &[Formulation::Micropolar, Formulation::Gradient]
+    };
+    for &form in forms {
         let (rnx, rsize) = form.reference();
         let rs = form.sets(rnx, rsize);
         let (f_ref, t_ref, _) = reaction(&rs, 2);
@@ -498,9 +517,9 @@ fn main() {
             });
         }
     }
-    std::fs::write(out.join("fe2_speed_error.csv"), &csv).unwrap();
+    std::fs::write(out.join(format!("fe2_speed_error{suffix}.csv")), &csv).unwrap();
     plot(
-        out.join("fe2_speed_error.png"),
+        out.join(format!("fe2_speed_error{suffix}.png")),
         &format!(
             "FE² elastic reaction (λ = {LAMBDA_C}) error vs wall time, against the fine reference"
         ),
@@ -509,13 +528,17 @@ fn main() {
         se_elastic,
     );
     plot(
-        out.join("fe2_speed_error_peak.png"),
+        out.join(format!("fe2_speed_error_peak{suffix}.png")),
         "FE² peak reaction error vs wall time, against the fine reference",
         "wall time (s)",
         "relative peak error",
         se_peak,
     );
-    let name = if c_only { "fe2_c.md" } else { "fe2.md" };
+    let name = match (periodic, c_only) {
+        (true, _) => "fe2_c_periodic.md",
+        (false, true) => "fe2_c.md",
+        (false, false) => "fe2.md",
+    };
     std::fs::write(out.join(name), &md).unwrap();
     println!("{md}");
 }
