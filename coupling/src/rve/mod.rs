@@ -410,26 +410,9 @@ impl Realization {
         }
         let model = static_model(spec, &polys, &bonds, &edges)?;
         let boundary: Vec<usize> = rve.boundary_local.clone();
-        let area: f64 = model.areas().iter().sum();
-        let centroid = model
-            .centres()
-            .iter()
-            .zip(model.areas())
-            .fold(Vec2::zeros(), |s, (c, a)| s + *a * c)
-            / area;
-        let x: Vec<Vec2> = model.centres().iter().map(|c| c - centroid).collect();
+        let (centroid, x) = centred(&model, model.len());
         let n = model.len();
-        let m = spec.order.m();
-        let map_of = |dofs: &[usize]| {
-            let mut a = Mat::<f64>::zeros(dofs.len(), m);
-            for (row, &d) in dofs.iter().enumerate() {
-                let aff = affine_row(spec.order, x[d / 3], d % 3);
-                for (col, v) in aff.iter().enumerate().take(m) {
-                    a[(row, col)] = *v;
-                }
-            }
-            a
-        };
+        let map_of = |dofs: &[usize]| affine_map(spec.order, &x, dofs);
         let (pres, constraints) = match (spec.boundary, spec.order) {
             (Boundary::Affine, Order::Micropolar) => (Prescribed::particles(n, &boundary), None),
             (Boundary::Affine, Order::Gradient) => {
@@ -625,6 +608,34 @@ pub(crate) fn static_model(
             .map_err(model_err)?;
     }
     Ok(model)
+}
+
+/// The area centroid of the first `nm` particles of `model` (the members) and every
+/// particle's reference centre measured from it.
+fn centred(model: &StaticModel, nm: usize) -> (Vec2, Vec<Vec2>) {
+    let areas = &model.areas()[..nm];
+    let area: f64 = areas.iter().sum();
+    let centroid = model.centres()[..nm]
+        .iter()
+        .zip(areas)
+        .fold(Vec2::zeros(), |s, (c, a)| s + *a * c)
+        / area;
+    let x = model.centres().iter().map(|c| c - centroid).collect();
+    (centroid, x)
+}
+
+/// The rows of the affine map `q_d = A g` of the DOFs `dofs` of particles at `x` (from the
+/// centroid).
+fn affine_map(order: Order, x: &[Vec2], dofs: &[usize]) -> Mat<f64> {
+    let m = order.m();
+    let mut a = Mat::<f64>::zeros(dofs.len(), m);
+    for (row, &d) in dofs.iter().enumerate() {
+        let aff = affine_row(order, x[d / 3], d % 3);
+        for (col, v) in aff.iter().enumerate().take(m) {
+            a[(row, col)] = *v;
+        }
+    }
+    a
 }
 
 /// Row of the affine map for DOF component `c` (0: u1, 1: u2, 2: φ) of a particle at `x`.

@@ -43,8 +43,8 @@
 //! (measured in `tests/rve_periodic.rs`).
 
 use super::{
-    Boundary, Configuration, Order, Realization, RveSpec, SpecError, affine_row, check_rank,
-    spec_err, static_model,
+    Boundary, Configuration, Order, Realization, RveSpec, SpecError, affine_map, centred,
+    check_rank, spec_err, static_model,
 };
 use faer::Mat;
 use micro_dem::generate::{Region, random_lattice_points_at, tessellate};
@@ -186,26 +186,10 @@ pub(super) fn build(spec: &RveSpec, seed: u64) -> Result<Realization, SpecError>
     };
     let n = model.len();
     let nm = members.len();
-    let area: f64 = model.areas()[..nm].iter().sum();
-    let centroid = model.centres()[..nm]
-        .iter()
-        .zip(&model.areas()[..nm])
-        .fold(Vec2::zeros(), |s, (c, a)| s + *a * c)
-        / area;
-    let x: Vec<Vec2> = model.centres().iter().map(|c| c - centroid).collect();
+    let (centroid, x) = centred(&model, nm);
     let m = spec.order.m();
-    let map_of = |dofs: &[usize]| {
-        let mut a = Mat::<f64>::zeros(dofs.len(), m);
-        for (row, &dof) in dofs.iter().enumerate() {
-            let aff = affine_row(spec.order, x[dof / 3], dof % 3);
-            for (col, v) in aff.iter().enumerate().take(m) {
-                a[(row, col)] = *v;
-            }
-        }
-        a
-    };
     let all: Vec<usize> = (0..3 * n).collect();
-    let aff = map_of(&all);
+    let aff = affine_map(spec.order, &x, &all);
     let c = constraints(&model, &images, nm);
     let b = &c * &aff;
     // The members that interact with an image: the cell's boundary particles.
@@ -225,7 +209,7 @@ pub(super) fn build(spec: &RveSpec, seed: u64) -> Result<Realization, SpecError>
         }
     }
     let boundary: Vec<usize> = (0..nm).filter(|&i| on_boundary[i]).collect();
-    let a_s = map_of(&all);
+    let a_s = aff.clone();
     check_rank(&a_s, spec, 0.5 * side)?;
     let loose_pairs: Vec<usize> = model
         .contact_candidates()
