@@ -450,13 +450,6 @@ impl Realization {
         } else {
             1.0
         };
-        let loose_pairs: Vec<usize> = model
-            .contact_candidates()
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| p.bond.is_none())
-            .map(|(k, _)| k)
-            .collect();
         let mut r = Realization {
             seed,
             order: spec.order,
@@ -478,7 +471,7 @@ impl Realization {
             centroid,
             contact_factor,
             linear: None,
-            loose_pairs,
+            loose_pairs: Vec::new(),
             pattern: None,
             pool: Mutex::new(Vec::new()),
         };
@@ -486,9 +479,17 @@ impl Realization {
         Ok(r)
     }
 
-    /// The sparse interior pattern (affine boundaries with beams) and the linear response of
-    /// the intact realization (small-displacement beams).
+    /// The candidate pairs without a bond, the sparse interior pattern (affine boundaries with
+    /// beams) and the linear response of the intact realization (small-displacement beams).
     fn finish(&mut self, spec: &RveSpec) {
+        self.loose_pairs = self
+            .model
+            .contact_candidates()
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.bond.is_none())
+            .map(|(k, _)| k)
+            .collect();
         if self.constraints.is_none() && !self.model.bonds().is_empty() {
             self.pattern = SparsePattern::new(&self.model, &self.pres).map(Arc::new);
         }

@@ -211,13 +211,6 @@ pub(super) fn build(spec: &RveSpec, seed: u64) -> Result<Realization, SpecError>
     let boundary: Vec<usize> = (0..nm).filter(|&i| on_boundary[i]).collect();
     let a_s = aff.clone();
     check_rank(&a_s, spec, 0.5 * side)?;
-    let loose_pairs: Vec<usize> = model
-        .contact_candidates()
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| p.bond.is_none())
-        .map(|(k, _)| k)
-        .collect();
     let assembly = Assembly::from_tessellation(&tess).map_err(|e| {
         spec_err(
             "spacing",
@@ -245,7 +238,7 @@ pub(super) fn build(spec: &RveSpec, seed: u64) -> Result<Realization, SpecError>
         centroid,
         contact_factor: 1.0,
         linear: None,
-        loose_pairs,
+        loose_pairs: Vec::new(),
         pattern: None,
         pool: Mutex::new(Vec::new()),
     };
