@@ -518,3 +518,55 @@ fn kinematics_beyond_a_strain_of_order_one_are_exit_2() {
         }
     }
 }
+
+/// `scenes/rve_periodic.toml`: the default scene's RVE material as a periodic cell — 7 × 7
+/// members (side 0.7 cm), the 3k² = 147 bonds of the periodic Voronoi tessellation, T and M the
+/// rows of Σ, a symmetric intact tangent (the beams are hyperelastic), and bitwise the probe of
+/// `rve_beam.toml` with `rve.boundary = "periodic"` (the scenes differ only there and in the
+/// volume adjustment, which a periodic cell does not use).
+#[test]
+fn rve_periodic_scene_is_the_default_rve_material_as_a_periodic_cell() {
+    let per = scene("rve_periodic.toml");
+    let v = json(&fedem(&[
+        "rve",
+        &per,
+        "--H",
+        "0.001,0.0003,0,-0.0004",
+        "--json",
+    ]));
+    assert_eq!(v["particles"], 49);
+    assert_eq!(v["bonds"], 147);
+    assert!(v["images"].as_u64().unwrap() > 0);
+    assert!((v["volume"].as_f64().unwrap() - 0.49).abs() < 1e-12);
+    let sigma: Vec<f64> = serde_json::from_value(v["sigma"].clone()).unwrap();
+    let t: Vec<Vec<f64>> = serde_json::from_value(v["T"].clone()).unwrap();
+    let m: Vec<f64> = serde_json::from_value(v["M"].clone()).unwrap();
+    assert_eq!(
+        [t[0][0], t[0][1], t[1][0], t[1][1]],
+        [sigma[0], sigma[1], sigma[2], sigma[3]]
+    );
+    assert_eq!([m[0], m[1]], [sigma[5], sigma[6]]);
+    let c: Vec<Vec<f64>> = serde_json::from_value(v["tangent"].clone()).unwrap();
+    let big = c.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
+    for (i, row) in c.iter().enumerate() {
+        for (j, x) in row.iter().enumerate() {
+            assert!(
+                (x - c[j][i]).abs() <= 1e-10 * big,
+                "C[{i}][{j}] = {x} against {}",
+                c[j][i]
+            );
+        }
+    }
+    let beam = scene("rve_beam.toml");
+    let w = json(&fedem(&[
+        "rve",
+        &beam,
+        "--H",
+        "0.001,0.0003,0,-0.0004",
+        "--json",
+        "--set",
+        "rve.boundary=\"periodic\"",
+    ]));
+    assert_eq!(v["T"], w["T"]);
+    assert_eq!(v["tangent"], w["tangent"]);
+}
