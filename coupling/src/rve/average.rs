@@ -12,14 +12,17 @@
 use super::Realization;
 use micro_dem::geometry::Vec2;
 use micro_dem::homogenize::micropolar::{Adjustment, Loads, MicropolarOptions, micropolar};
+use micro_dem::homogenize::rve::Rve;
 use micro_dem::homogenize::{
     Application, EXTERNAL, InteractionKind, InteractionSet, PairInteraction, State,
 };
 
 /// `T` (`t[i][j] = T_ij`) and `M` of (8.22), (8.25) for the reactions `r_coh`, `r_con` (all
-/// DOFs, three per particle; only the boundary particles' entries are read).
+/// DOFs, three per particle; only the boundary particles' entries are read) of a realization
+/// cut as `rve` (a periodic cell is not cut: its T and M are the rows of Σ).
 pub fn micropolar_stress(
     real: &Realization,
+    rve: &Rve,
     r_coh: &[f64],
     r_con: &[f64],
     adjust_volume: bool,
@@ -67,10 +70,6 @@ pub fn micropolar_stress(
         centre: Some(real.centroid),
     };
     let mut loads = Loads::default();
-    let Some(rve) = &real.rve else {
-        // A periodic cell is not cut: its T and M are the rows of Σ (`periodic` module doc).
-        return ([[0.0; 2]; 2], [0.0; 2]);
-    };
     let avg = micropolar(rve, &real.assembly, &state, &inter, &opts, &mut loads);
     (
         [

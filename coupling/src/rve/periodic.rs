@@ -159,22 +159,8 @@ pub(super) fn build(spec: &RveSpec, seed: u64) -> Result<Realization, SpecError>
         let first = model_of(spec, &tess, &members, &candidates)?;
         let nm = members.len();
         let mut needed = vec![false; candidates.len()];
-        for b in first.0.bonds() {
-            if b.i.min(b.j) < nm && b.i.max(b.j) >= nm {
-                needed[b.i.max(b.j) - nm] = true;
-            }
-        }
-        for e in first.0.interfaces() {
-            let (i, j) = (e.i.min(e.j), e.i.max(e.j));
-            if i < nm && j >= nm {
-                needed[j - nm] = true;
-            }
-        }
-        for p in first.0.contact_candidates() {
-            let (i, j) = (p.i.min(p.j), p.i.max(p.j));
-            if i < nm && j >= nm {
-                needed[j - nm] = true;
-            }
+        for (_, j) in member_image_pairs(&first.0, nm, true) {
+            needed[j - nm] = true;
         }
         let kept: Vec<_> = candidates
             .iter()
@@ -194,19 +180,9 @@ pub(super) fn build(spec: &RveSpec, seed: u64) -> Result<Realization, SpecError>
     let b = &c * &aff;
     // The members that interact with an image: the cell's boundary particles.
     let mut on_boundary = vec![false; nm];
-    for b in model.bonds() {
-        let (i, j) = (b.i.min(b.j), b.i.max(b.j));
-        if i < nm && j >= nm {
-            on_boundary[i] = true;
-            on_boundary[images[j - nm].master] = true;
-        }
-    }
-    for e in model.interfaces() {
-        let (i, j) = (e.i.min(e.j), e.i.max(e.j));
-        if i < nm && j >= nm {
-            on_boundary[i] = true;
-            on_boundary[images[j - nm].master] = true;
-        }
+    for (i, j) in member_image_pairs(&model, nm, false) {
+        on_boundary[i] = true;
+        on_boundary[images[j - nm].master] = true;
     }
     let boundary: Vec<usize> = (0..nm).filter(|&i| on_boundary[i]).collect();
     let a_s = aff.clone();
@@ -282,6 +258,27 @@ fn model_of(
     let mut model = static_model(spec, &polys, &bonds, &edges)?;
     model.retain_contact_candidates(|i, j| i < nm || j < nm);
     Ok((model, cells, images.iter().map(|(_, im)| *im).collect()))
+}
+
+/// The pairs `(member, image)` of `model` (members `0..nm`) joined by a bond (beam or
+/// interface) or, with `contacts`, by a contact candidate.
+fn member_image_pairs(
+    model: &micro_dem::statics::StaticModel,
+    nm: usize,
+    contacts: bool,
+) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let bonds = model.bonds().iter().map(|b| (b.i, b.j));
+    let interfaces = model.interfaces().iter().map(|e| (e.i, e.j));
+    let candidates = model
+        .contact_candidates()
+        .iter()
+        .filter(move |_| contacts)
+        .map(|p| (p.i, p.j));
+    bonds
+        .chain(interfaces)
+        .chain(candidates)
+        .map(|(i, j)| (i.min(j), i.max(j)))
+        .filter(move |&(i, j)| i < nm && j >= nm)
 }
 
 /// The periodic constraints (module doc) as rows over all DOFs: per image its three DOFs minus

@@ -355,14 +355,15 @@ pub fn full_response(
     for s in &mut sigma {
         *s /= real.volume;
     }
-    let (t, mm, q) = match real.order {
+    let (t, mm, q) = match (real.order, &real.rve) {
         // A periodic cell is not cut: T and M are the rows of Σ (`periodic` module doc).
-        Order::Micropolar if real.rve.is_none() => measures(real.order, &sigma),
-        Order::Micropolar => {
-            let (t, mm) = average::micropolar_stress(real, &coh, &con, real.contact_factor != 1.0);
+        (Order::Micropolar, None) => measures(real.order, &sigma),
+        (Order::Micropolar, Some(rve)) => {
+            let (t, mm) =
+                average::micropolar_stress(real, rve, &coh, &con, real.contact_factor != 1.0);
             (t, mm, None)
         }
-        Order::Gradient => {
+        (Order::Gradient, _) => {
             let total: Vec<f64> = coh.iter().zip(&con).map(|(a, b)| a + b).collect();
             let (t, q) = average::gradient_stress(real, &total);
             (t, [0.0; 2], Some(q))
