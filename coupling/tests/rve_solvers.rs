@@ -448,3 +448,69 @@ fn linear_rve_converges_in_one_newton_step() {
     assert!(!r.linear && r.contacts == 0);
     assert_eq!(r.iterations, 1, "one Newton step");
 }
+
+/// A damaged RVE_17 with contacts in action (489 free DOFs: faer's sparse LU takes its tangent,
+/// `micro_dem::statics::sparse::LuPattern`): its response equals that of the dense LU to
+/// round-off, T, M and the condensed tangent, and the explicit solver agrees with it to 1e-4.
+#[test]
+fn large_damaged_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() {
+    use micro_dem::statics::SparsePattern;
+    use std::sync::Arc;
+    let spec = RveSpec {
+        size: 17,
+        ..RveSpec::seed_beam()
+    };
+    let rule = match spec.cohesion {
+        Cohesion::Beam { breaking, .. } => breaking,
+        _ => None,
+    };
+    let mut sparse = Realization::build(&spec, 7).unwrap();
+    sparse.linear = None;
+    let nf = sparse.pres.free().len();
+    assert!(nf >= micro_dem::statics::sparse::SPARSE_LU_MIN_DOFS, "{nf} free DOFs");
+    assert!(sparse.pattern.as_ref().is_some_and(|p| p.lu().is_some()));
+    let mut dense = Realization::build(&spec, 7).unwrap();
+    dense.linear = None;
+    let without = dense
+        .pattern
+        .as_ref()
+        .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
+    dense.set_pattern(without);
+    // Lateral expansion with axial compression breaks the lateral beams; their pairs press.
+    let g = |s: f64| micropolar_g([[0.02 * s, 0.0], [0.0, -0.06 * s]], 0.0, [0.0, 0.0]);
+    let v = Configuration::virgin(&sparse);
+    let mut damaged = v.clone();
+    let r0 = evaluate(&sparse, &spec, rule.as_ref(), &g(1.0), &v, &mut damaged).unwrap();
+    let broken = damaged.broken.iter().filter(|b| **b).count();
+    assert!(broken >= 20 && r0.contacts >= 10, "{broken} broken, {} contacts", r0.contacts);
+    // One more increment without breaking, from the damaged state, by each path.
+    let run = |real: &Realization, spec: &RveSpec| {
+        let mut to = damaged.clone();
+        evaluate(real, spec, None, &g(1.01), &damaged, &mut to).unwrap()
+    };
+    let tight = RveSpec {
+        solver: SolverSpec {
+            newton: NewtonOptions {
+                tol: 1e-12,
+                ..spec.solver.newton
+            },
+            ..spec.solver
+        },
+        ..spec
+    };
+    let (a, b) = (run(&sparse, &tight), run(&dense, &tight));
+    assert!(a.contacts >= 10);
+    let all: Vec<usize> = (0..a.sigma.len()).collect();
+    let d_sigma = rel(&a.sigma, &b.sigma, &all);
+    let tan: Vec<usize> = (0..a.tangent.len()).collect();
+    let d_tan = rel(&a.tangent, &b.tangent, &tan);
+    eprintln!(
+        "RVE_17, {broken} bonds broken, {} contacts: sparse against dense LU Σ {d_sigma:.1e}, tangent {d_tan:.1e}",
+        a.contacts
+    );
+    assert!(d_sigma <= 1e-12 && d_tan <= 1e-12);
+    let dr = run(&sparse, &relax_spec(&spec, 1e-9));
+    let d_dr = rel(&dr.sigma, &a.sigma, &all);
+    eprintln!("dynamic relaxation against the sparse-LU Newton solve: Σ {d_dr:.1e}");
+    assert!(d_dr <= 1e-4, "{d_dr:e}");
+}

@@ -519,6 +519,15 @@ impl Realization {
         }
     }
 
+    /// Replaces the sparse interior pattern (e.g. by one without the sparse LU, to compare
+    /// the dense path) and drops the pooled workspaces built on the old one.
+    pub fn set_pattern(&mut self, pattern: Option<Arc<SparsePattern>>) {
+        self.pattern = pattern;
+        if let Ok(mut p) = self.pool.lock() {
+            p.clear();
+        }
+    }
+
     /// Drops the factorizations the pooled workspaces hold (benchmarks of the cold path).
     pub fn forget_factorizations(&self) {
         if let Ok(mut p) = self.pool.lock() {

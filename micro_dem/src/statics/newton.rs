@@ -8,8 +8,11 @@
 //! * the sparse LDLᵀ of [`super::sparse`] when only beams act (symmetric, the bond graph's
 //!   pattern, symbolic analysis done once per model in a [`SparsePattern`] that the
 //!   [`Workspace`] shares), and
-//! * a dense partial-pivoting LU otherwise: contacts in action (their tangent is not
-//!   symmetric), linear constraints (a saddle-point system), or a singular stiffness (below).
+//! * the sparse LU of [`super::sparse::LuPattern`] when contacts or interfaces act (their
+//!   tangent is not symmetric) in a model of at least [`super::sparse::SPARSE_LU_MIN_DOFS`]
+//!   free DOFs, and
+//! * a dense partial-pivoting LU otherwise: contacts in action in a smaller model, linear
+//!   constraints (a saddle-point system), or a singular stiffness (below).
 //!
 //! Both run sequentially, so the result does not depend on the thread count.
 //!
@@ -60,7 +63,7 @@
 
 use super::model::Breaking;
 use super::model::{AssemblyStats, ElementKind, Sink, StaticModel};
-use super::sparse::{SparseLdlt, SparsePattern};
+use super::sparse::{LuPattern, SparseLdlt, SparseLu, SparsePattern};
 use crate::bond::interface::IpState;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
@@ -321,6 +324,8 @@ enum Held {
     Nothing,
     Dense,
     Sparse,
+    /// The sparse LU of a tangent with contacts or interfaces ([`super::sparse::LuPattern`]).
+    SparseLu,
 }
 
 /// Reusable buffers of the solvers for one model, one set of prescribed DOFs and `k`
@@ -335,6 +340,7 @@ pub struct Workspace {
     lu: Option<DenseLu>,
     pattern: Option<Arc<SparsePattern>>,
     sparse: Option<SparseLdlt>,
+    sparse_lu: Option<SparseLu>,
     held: Held,
     /// The held factorization is of the state-independent tangent of this broken set.
     held_linear: bool,
@@ -388,6 +394,7 @@ impl Workspace {
             step: vec![0.0; nf],
             lu: None,
             sparse: pattern.as_deref().map(SparseLdlt::new),
+            sparse_lu: pattern.as_deref().and_then(|p| p.lu()).map(SparseLu::new),
             pattern,
             held: Held::Nothing,
             held_linear: false,
@@ -457,6 +464,26 @@ impl Workspace {
         match self.held {
             Held::Nothing => unreachable!("solve without a factorization"),
             Held::Dense => self.lu.as_mut().expect("factorized").solve(x),
+            Held::SparseLu => {
+                let p = self
+                    .pattern
+                    .as_deref()
+                    .and_then(|p| p.lu())
+                    .expect("sparse LU");
+                let sp = self.sparse_lu.as_mut().expect("sparse LU");
+                for c in 0..x.ncols() {
+                    for i in 0..self.nf {
+                        self.step[p.position(i)] = x[(i, c)];
+                    }
+                    sp.solve(
+                        p,
+                        MatMut::from_column_major_slice_mut(&mut self.step, self.nf, 1),
+                    );
+                    for i in 0..self.nf {
+                        x[(i, c)] = self.step[p.position(i)];
+                    }
+                }
+            }
             Held::Sparse => {
                 let p = self.pattern.as_deref().expect("sparse");
                 let sp = self.sparse.as_mut().expect("sparse");
@@ -504,6 +531,30 @@ impl Sink for SparseSink<'_> {
                 // Not in the bond-graph pattern (and not symmetric in general): dense path.
                 ElementKind::Contact(_) | ElementKind::Interface(_) => self.contact = true,
             }
+        }
+    }
+}
+
+/// Adds internal forces into `r` and every element's tangent block into a sparse LU matrix.
+struct LuSink<'a> {
+    r: &'a mut [f64],
+    p: &'a LuPattern,
+    m: &'a mut SparseLu,
+}
+
+impl Sink for LuSink<'_> {
+    fn element(
+        &mut self,
+        kind: ElementKind,
+        dofs: &[usize; 6],
+        r: &[f64; 6],
+        k: Option<&Matrix6<f64>>,
+    ) {
+        for a in 0..6 {
+            self.r[dofs[a]] += r[a];
+        }
+        if let Some(ke) = k {
+            self.m.add_element(self.p, kind, ke);
         }
     }
 }
@@ -897,6 +948,15 @@ fn assemble_system(
                 });
                 Held::Sparse
             }
+            (Some(p), _) if p.lu().is_some() && ws.sparse_lu.is_some() => {
+                let (p, m) = (
+                    p.lu().expect("checked"),
+                    ws.sparse_lu.as_mut().expect("checked"),
+                );
+                m.a.fill(0.0);
+                record.replay(&mut LuSink { r: &mut ws.r, p, m });
+                Held::SparseLu
+            }
             _ => {
                 let nf = pres.free().len();
                 let n = nf + ws.k;
@@ -1080,6 +1140,20 @@ fn factorize_system(
 ) {
     let nf = pres.free().len();
     let linear = model.is_piecewise_linear() && contacts == 0;
+    if target == Held::SparseLu {
+        let p = ws
+            .pattern
+            .as_deref()
+            .and_then(|p| p.lu())
+            .expect("sparse LU");
+        let ratio = ws.sparse_lu.as_mut().expect("sparse LU").factor(p);
+        if ratio > SINGULAR_PIVOT {
+            ws.set_held(Held::SparseLu, linear, broken);
+            return;
+        }
+        // Singular: the dense path decides, and regularizes.
+        assemble_dense(model, q, broken, history, pres, cons, ws, true);
+    }
     if target == Held::Sparse {
         let p = ws.pattern.as_deref().expect("sparse");
         let ratio = ws.sparse.as_mut().expect("sparse").factor(p);
@@ -1280,6 +1354,17 @@ pub fn condense(
                     }
                 }
                 Held::Sparse
+            } else if rhs_k.is_none()
+                && let (Some(p), Some(sp)) = (
+                    ws.pattern.as_deref().and_then(|p| p.lu()),
+                    ws.sparse_lu.as_mut(),
+                )
+            {
+                sp.a.fill(0.0);
+                for (kind, _, ke) in &elements {
+                    sp.add_element(p, *kind, ke);
+                }
+                Held::SparseLu
             } else {
                 let lu = ws.dense();
                 lu.a.fill(0.0);
@@ -1292,6 +1377,23 @@ pub fn condense(
         ws.forget_factorization();
         let linear = model.is_piecewise_linear() && contacts == 0;
         let mut done = false;
+        if target == Held::SparseLu {
+            let p = ws
+                .pattern
+                .as_deref()
+                .and_then(|p| p.lu())
+                .expect("sparse LU");
+            if ws.sparse_lu.as_mut().expect("sparse LU").factor(p) > SINGULAR_PIVOT {
+                ws.set_held(Held::SparseLu, linear, broken);
+                done = true;
+            } else {
+                let elements = std::mem::take(&mut ws.elements);
+                let lu = ws.dense();
+                lu.a.fill(0.0);
+                fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
+                ws.elements = elements;
+            }
+        }
         if target == Held::Sparse {
             let p = ws.pattern.as_deref().expect("sparse");
             if ws.sparse.as_mut().expect("sparse").factor(p) > SINGULAR_PIVOT {
@@ -1471,6 +1573,181 @@ mod tests {
             contact_stiffness: Some(100.0),
             kinematics: BondKinematics::Linear,
         }
+    }
+
+    /// An n × n grid of unit squares bonded to their right and upper neighbours; the outer
+    /// ring is prescribed.
+    fn grid(n: usize) -> (StaticModel, Prescribed) {
+        let polys: Vec<Polygon> = (0..n * n)
+            .map(|k| sq((k % n) as f64, (k / n) as f64))
+            .collect();
+        let mut bonds = Vec::new();
+        for k in 0..n * n {
+            if k % n + 1 < n {
+                bonds.push((k, k + 1, 1.0));
+            }
+            if k / n + 1 < n {
+                bonds.push((k, k + n, 1.0));
+            }
+        }
+        let m = StaticModel::new(&polys, &bonds, params()).unwrap();
+        let ring: Vec<usize> = (0..n * n)
+            .filter(|k| k % n == 0 || k / n == 0 || k % n == n - 1 || k / n == n - 1)
+            .collect();
+        (m, Prescribed::particles(n * n, &ring))
+    }
+
+    /// A large model with contacts in action goes through the sparse LU (from
+    /// [`super::super::sparse::SPARSE_LU_MIN_DOFS`] free DOFs on): the equilibrium and the
+    /// condensed stiffness equal those of the dense LU to round-off, and a singular matrix
+    /// fails the factorization's check (so the dense path regularizes it).
+    #[test]
+    fn sparse_lu_solves_like_the_dense_lu_with_contacts() {
+        let n = 14;
+        let (m, pres) = grid(n);
+        assert!(pres.free().len() >= super::super::sparse::SPARSE_LU_MIN_DOFS);
+        // The bonds across the vertical line between columns 6 and 7 are broken: compressed
+        // sideways, those pairs press on each other by contact.
+        let broken: Vec<bool> = m
+            .bonds()
+            .iter()
+            .map(|b| b.j == b.i + 1 && b.i % n == 6)
+            .collect();
+        let h = [[-1e-3, 2e-4], [1e-4, -5e-4]];
+        let mut q0 = vec![0.0; m.n_dofs()];
+        for (k, c) in m.centres().iter().enumerate() {
+            q0[3 * k] = h[0][0] * c.x + h[0][1] * c.y;
+            q0[3 * k + 1] = h[1][0] * c.x + h[1][1] * c.y;
+        }
+        let opts = NewtonOptions {
+            tol: 1e-12,
+            ..Default::default()
+        };
+        let mut ws_lu = Workspace::new(&m, &pres, 0);
+        assert!(ws_lu.sparse_lu.is_some());
+        let dense_pattern = SparsePattern::new(&m, &pres).unwrap().without_lu();
+        let mut ws_dense = Workspace::with_pattern(&m, &pres, 0, Some(Arc::new(dense_pattern)));
+        assert!(ws_dense.sparse_lu.is_none());
+        let (mut q_lu, mut q_dense) = (q0.clone(), q0.clone());
+        let rep = equilibrate(&m, &mut q_lu, &broken, &[], &pres, None, &opts, &mut ws_lu).unwrap();
+        assert!(
+            rep.stats.contacts >= n - 2,
+            "{} contacts",
+            rep.stats.contacts
+        );
+        assert_eq!(ws_lu.held, Held::SparseLu);
+        equilibrate(
+            &m,
+            &mut q_dense,
+            &broken,
+            &[],
+            &pres,
+            None,
+            &opts,
+            &mut ws_dense,
+        )
+        .unwrap();
+        assert_eq!(ws_dense.held, Held::Dense);
+        let scale = q_dense.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let diff = q_lu
+            .iter()
+            .zip(&q_dense)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        eprintln!(
+            "sparse against dense LU: equilibrium {:.1e} of max |q|",
+            diff / scale
+        );
+        assert!(
+            diff <= 1e-10 * scale,
+            "equilibria differ by {diff:e} of {scale:e}"
+        );
+        // Condensed onto H11, H22, H12 of the ring.
+        let a_p = Mat::<f64>::from_fn(pres.fixed().len(), 3, |row, g| {
+            let d = pres.fixed()[row];
+            let c = m.centres()[d / 3];
+            match (d % 3, g) {
+                (0, 0) => c.x,
+                (1, 1) => c.y,
+                (0, 2) => c.y,
+                _ => 0.0,
+            }
+        });
+        let stress: Vec<usize> = pres.fixed().to_vec();
+        let c_lu = condense(
+            &m,
+            &q_lu,
+            &broken,
+            &[],
+            &pres,
+            a_p.as_ref(),
+            None,
+            &stress,
+            a_p.as_ref(),
+            &mut ws_lu,
+        );
+        let c_dense = condense(
+            &m,
+            &q_dense,
+            &broken,
+            &[],
+            &pres,
+            a_p.as_ref(),
+            None,
+            &stress,
+            a_p.as_ref(),
+            &mut ws_dense,
+        );
+        assert_eq!(ws_lu.held, Held::SparseLu);
+        let k = |c: &Condensed, i: usize| c.cohesive[i] + c.contact[i];
+        let big = (0..9).fold(0.0f64, |a, i| a.max(k(&c_dense, i).abs()));
+        assert!(big > 0.0);
+        let dc = (0..9).fold(0.0f64, |a, i| a.max((k(&c_lu, i) - k(&c_dense, i)).abs()));
+        eprintln!("condensed stiffness {:.1e} of its largest entry", dc / big);
+        assert!(
+            dc <= 1e-9 * big,
+            "condensed stiffness differs by {dc:e} of {big:e}"
+        );
+        // The same matrix without the elements of one interior particle: its block is zero,
+        // the matrix singular, and the check refuses the factors.
+        struct Without<'a>(LuSink<'a>, usize);
+        impl Sink for Without<'_> {
+            fn element(
+                &mut self,
+                kind: ElementKind,
+                dofs: &[usize; 6],
+                r: &[f64; 6],
+                k: Option<&Matrix6<f64>>,
+            ) {
+                if dofs[0] / 3 != self.1 && dofs[3] / 3 != self.1 {
+                    self.0.element(kind, dofs, r, k);
+                }
+            }
+        }
+        let p = ws_lu.pattern.clone().unwrap();
+        let (lp, sp) = (p.lu().unwrap(), ws_lu.sparse_lu.as_mut().unwrap());
+        let mut r = vec![0.0; m.n_dofs()];
+        sp.a.fill(0.0);
+        m.assemble(
+            &q_lu,
+            &broken,
+            &[],
+            true,
+            &mut LuSink {
+                r: &mut r,
+                p: lp,
+                m: sp,
+            },
+        );
+        assert_eq!(sp.factor(lp), 1.0, "the full matrix passes the check");
+        sp.a.fill(0.0);
+        let lonely = (n / 2) * n + 2;
+        let sink = LuSink {
+            r: &mut r,
+            p: lp,
+            m: sp,
+        };
+        m.assemble(&q_lu, &broken, &[], true, &mut Without(sink, lonely));
+        assert_eq!(sp.factor(lp), 0.0, "a zero block passed the check");
     }
 
     /// The single recorded assembly of [`assemble_system`] fills the sparse bond-pattern matrix
