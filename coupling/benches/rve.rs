@@ -34,6 +34,9 @@ use coupling::rve::{
     Configuration, Realization, RveResponse, RveSpec, SolverKind, SolverSpec, equilibrate_breaking,
     evaluate,
 };
+mod common;
+
+use common::median;
 use criterion::{Criterion, criterion_group};
 use micro_dem::statics::{Breaking, NewtonOptions, RelaxOptions, internal_forces};
 use std::hint::black_box;
@@ -279,16 +282,6 @@ fn bench(c: &mut Criterion) {
         });
         grp.finish();
     }
-}
-
-/// Median (ns) of a benchmark from criterion's estimates of this run.
-fn median(id: &str) -> Option<f64> {
-    let dir = std::env::var("CARGO_TARGET_DIR")
-        .unwrap_or_else(|_| format!("{}/../target", env!("CARGO_MANIFEST_DIR")));
-    let path = format!("{dir}/criterion/{id}/new/estimates.json");
-    let text = std::fs::read_to_string(path).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v["median"]["point_estimate"].as_f64()
 }
 
 fn report() {

@@ -467,7 +467,10 @@ fn large_damaged_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() 
     let mut sparse = Realization::build(&spec, 7).unwrap();
     sparse.linear = None;
     let nf = sparse.pres.free().len();
-    assert!(nf >= micro_dem::statics::sparse::SPARSE_LU_MIN_DOFS, "{nf} free DOFs");
+    assert!(
+        nf >= micro_dem::statics::sparse::SPARSE_LU_MIN_DOFS,
+        "{nf} free DOFs"
+    );
     assert!(sparse.pattern.as_ref().is_some_and(|p| p.lu().is_some()));
     let mut dense = Realization::build(&spec, 7).unwrap();
     dense.linear = None;
@@ -482,7 +485,11 @@ fn large_damaged_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() 
     let mut damaged = v.clone();
     let r0 = evaluate(&sparse, &spec, rule.as_ref(), &g(1.0), &v, &mut damaged).unwrap();
     let broken = damaged.broken.iter().filter(|b| **b).count();
-    assert!(broken >= 20 && r0.contacts >= 10, "{broken} broken, {} contacts", r0.contacts);
+    assert!(
+        broken >= 20 && r0.contacts >= 10,
+        "{broken} broken, {} contacts",
+        r0.contacts
+    );
     // One more increment without breaking, from the damaged state, by each path.
     let run = |real: &Realization, spec: &RveSpec| {
         let mut to = damaged.clone();

@@ -505,6 +505,14 @@ impl Workspace {
     }
 }
 
+/// Adds an element's internal forces `re` at its `dofs` into `r`.
+#[inline]
+fn add_forces(r: &mut [f64], dofs: &[usize; 6], re: &[f64; 6]) {
+    for a in 0..6 {
+        r[dofs[a]] += re[a];
+    }
+}
+
 /// Adds internal forces into `r` and the beams' tangent blocks into a sparse matrix; notes
 /// whether a contact tangent came by (which the sparse pattern cannot hold).
 struct SparseSink<'a> {
@@ -522,9 +530,7 @@ impl Sink for SparseSink<'_> {
         r: &[f64; 6],
         k: Option<&Matrix6<f64>>,
     ) {
-        for a in 0..6 {
-            self.r[dofs[a]] += r[a];
-        }
+        add_forces(self.r, dofs, r);
         if let Some(ke) = k {
             match kind {
                 ElementKind::Beam(b) => self.m.add_bond(self.p, b, ke),
@@ -550,9 +556,7 @@ impl Sink for LuSink<'_> {
         r: &[f64; 6],
         k: Option<&Matrix6<f64>>,
     ) {
-        for a in 0..6 {
-            self.r[dofs[a]] += r[a];
-        }
+        add_forces(self.r, dofs, r);
         if let Some(ke) = k {
             self.m.add_element(self.p, kind, ke);
         }
@@ -574,9 +578,7 @@ impl Sink for TangentSink<'_> {
         r: &[f64; 6],
         k: Option<&Matrix6<f64>>,
     ) {
-        for a in 0..6 {
-            self.r[dofs[a]] += r[a];
-        }
+        add_forces(self.r, dofs, r);
         if let (Some(km), Some(ke)) = (self.k.as_mut(), k) {
             for a in 0..6 {
                 if self.pres.is_fixed(dofs[a]) {

@@ -79,31 +79,10 @@ impl SparsePattern {
             return None;
         }
         let bonds = model.bonds().iter().map(|b| (b.i, b.j));
-        let BlockOrdering { perm, blocks, adj } = block_ordering(model.len(), pres, bonds)?;
+        let ord = block_ordering(model.len(), pres, bonds)?;
         // Upper-triangle pattern in the new ordering: column j holds the rows i ≤ j coupled
         // to it (same particle or bonded particles).
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); nf];
-        for (b, a) in adj.iter().enumerate() {
-            for &i in &blocks[b] {
-                for &nbk in a {
-                    for &k in &blocks[nbk] {
-                        let (r, c) = (perm[k], perm[i]);
-                        if r <= c {
-                            cols[c].push(r);
-                        }
-                    }
-                }
-            }
-        }
-        let mut col_ptr = Vec::with_capacity(nf + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for c in &mut cols {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
-            col_ptr.push(row_idx.len());
-        }
+        let (col_ptr, row_idx) = ord.pattern(true);
         let sym = SymbolicSparseColMatRef::new_checked(nf, nf, &col_ptr, None, &row_idx);
         let mut etree = vec![0isize; nf];
         let mut counts = vec![0usize; nf];
@@ -124,39 +103,15 @@ impl SparsePattern {
             MemStack::new(&mut mem),
         )
         .ok()?;
-        let pos = |r: usize, c: usize| -> u32 {
-            let rows = &row_idx[col_ptr[c]..col_ptr[c + 1]];
-            let k = rows.binary_search(&r).expect("in the pattern");
-            (col_ptr[c] + k) as u32
-        };
         let bond_pos = model
             .bonds()
             .iter()
-            .map(|b| {
-                let dofs = b.dofs();
-                let mut out = [NONE; 36];
-                for a in 0..6 {
-                    if pres.is_fixed(dofs[a]) {
-                        continue;
-                    }
-                    let ra = perm[pres.index(dofs[a])];
-                    for c in 0..6 {
-                        if pres.is_fixed(dofs[c]) {
-                            continue;
-                        }
-                        let rc = perm[pres.index(dofs[c])];
-                        if ra <= rc {
-                            out[a * 6 + c] = pos(ra, rc);
-                        }
-                    }
-                }
-                out
-            })
+            .map(|b| ord.positions(b.dofs(), pres, &col_ptr, &row_idx, true))
             .collect();
         let req = simplicial::factorize_simplicial_numeric_ldlt_scratch::<usize, f64>(nf);
         Some(SparsePattern {
             n: nf,
-            perm,
+            perm: ord.perm,
             col_ptr,
             row_idx,
             symbolic,
@@ -303,6 +258,70 @@ struct BlockOrdering {
     adj: Vec<Vec<usize>>,
 }
 
+impl BlockOrdering {
+    /// The pattern of the matrix in the new ordering (compressed columns, rows ascending):
+    /// every pair of free DOFs of paired (or the same) particles, the upper triangle only
+    /// with `upper`.
+    fn pattern(&self, upper: bool) -> (Vec<usize>, Vec<usize>) {
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); self.perm.len()];
+        for (b, a) in self.adj.iter().enumerate() {
+            for &i in &self.blocks[b] {
+                for &nbk in a {
+                    for &k in &self.blocks[nbk] {
+                        let (r, c) = (self.perm[k], self.perm[i]);
+                        if !upper || r <= c {
+                            cols[c].push(r);
+                        }
+                    }
+                }
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(cols.len() + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for c in &mut cols {
+            c.sort_unstable();
+            c.dedup();
+            row_idx.extend_from_slice(c);
+            col_ptr.push(row_idx.len());
+        }
+        (col_ptr, row_idx)
+    }
+
+    /// The value position in [`Self::pattern`]'s (`col_ptr`, `row_idx`) of each entry
+    /// `(a, c)` of the 6 × 6 block of `dofs` (row-major), [`NONE`] at a prescribed DOF (and
+    /// below the diagonal with `upper`).
+    fn positions(
+        &self,
+        dofs: [usize; 6],
+        pres: &Prescribed,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        upper: bool,
+    ) -> [u32; 36] {
+        let mut out = [NONE; 36];
+        for a in 0..6 {
+            if pres.is_fixed(dofs[a]) {
+                continue;
+            }
+            let ra = self.perm[pres.index(dofs[a])];
+            for c in 0..6 {
+                if pres.is_fixed(dofs[c]) {
+                    continue;
+                }
+                let rc = self.perm[pres.index(dofs[c])];
+                if upper && ra > rc {
+                    continue;
+                }
+                let rows = &row_idx[col_ptr[rc]..col_ptr[rc + 1]];
+                let k = rows.binary_search(&ra).expect("in the pattern");
+                out[a * 6 + c] = (col_ptr[rc] + k) as u32;
+            }
+        }
+        out
+    }
+}
+
 /// The free particles of `pres` (blocks of their free DOFs, in the order of
 /// [`Prescribed::free`]), the graph of `pairs` between them, and an approximate minimum
 /// degree position of every free DOF (each particle's DOFs kept together).
@@ -376,45 +395,9 @@ impl LuPattern {
             .map(|b| (b.i, b.j))
             .chain(model.contact_candidates().iter().map(|p| (p.i, p.j)))
             .chain(model.interfaces().iter().map(|f| (f.i, f.j)));
-        let BlockOrdering { perm, blocks, adj } = block_ordering(model.len(), pres, pairs)?;
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); nf];
-        for (b, a) in adj.iter().enumerate() {
-            for &i in &blocks[b] {
-                for &nbk in a {
-                    for &k in &blocks[nbk] {
-                        cols[perm[i]].push(perm[k]);
-                    }
-                }
-            }
-        }
-        let mut col_ptr = Vec::with_capacity(nf + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for c in &mut cols {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
-            col_ptr.push(row_idx.len());
-        }
-        let block = |dofs: [usize; 6]| -> [u32; 36] {
-            let mut out = [NONE; 36];
-            for a in 0..6 {
-                if pres.is_fixed(dofs[a]) {
-                    continue;
-                }
-                let ra = perm[pres.index(dofs[a])];
-                for c in 0..6 {
-                    if pres.is_fixed(dofs[c]) {
-                        continue;
-                    }
-                    let rc = perm[pres.index(dofs[c])];
-                    let rows = &row_idx[col_ptr[rc]..col_ptr[rc + 1]];
-                    let k = rows.binary_search(&ra).expect("in the pattern");
-                    out[a * 6 + c] = (col_ptr[rc] + k) as u32;
-                }
-            }
-            out
-        };
+        let ord = block_ordering(model.len(), pres, pairs)?;
+        let (col_ptr, row_idx) = ord.pattern(false);
+        let block = |dofs: [usize; 6]| ord.positions(dofs, pres, &col_ptr, &row_idx, false);
         let dofs = |i: usize, j: usize| [3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2];
         let bond_pos = model.bonds().iter().map(|b| block(b.dofs())).collect();
         let pair_pos = model
@@ -436,7 +419,7 @@ impl LuPattern {
             symbolic,
             req,
             n: nf,
-            perm,
+            perm: ord.perm,
             col_ptr,
             row_idx,
             bond_pos,
