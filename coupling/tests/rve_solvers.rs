@@ -521,3 +521,41 @@ fn large_damaged_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() 
     eprintln!("dynamic relaxation against the sparse-LU Newton solve: Σ {d_dr:.1e}");
     assert!(d_dr <= 1e-4, "{d_dr:e}");
 }
+
+/// A granular RVE_17 (no bonds) pressed together: its contact tangent goes to the sparse LU as
+/// well, with the same response as the dense LU to round-off and as dynamic relaxation to 1e-6.
+#[test]
+fn large_granular_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() {
+    use micro_dem::statics::SparsePattern;
+    use std::sync::Arc;
+    let spec = RveSpec {
+        cohesion: Cohesion::None,
+        ..beam_spec(17)
+    };
+    let sparse = Realization::build(&spec, 7).unwrap();
+    assert!(sparse.model.bonds().is_empty());
+    assert!(sparse.pattern.as_ref().is_some_and(|p| p.lu().is_some()));
+    let mut dense = Realization::build(&spec, 7).unwrap();
+    let without = dense
+        .pattern
+        .as_ref()
+        .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
+    dense.set_pattern(without);
+    let g = micropolar_g([[-1e-4, 2e-5], [0.0, -1.5e-4]], 0.0, [0.0; 2]);
+    let v = Configuration::virgin(&sparse);
+    let (a, _) = eval(&sparse, &spec, None, &g, &v);
+    let (b, _) = eval(&dense, &spec, None, &g, &v);
+    let (c, _) = eval(&sparse, &relax_spec(&spec, 1e-9), None, &g, &v);
+    assert!(a.contacts >= 100, "{} contacts", a.contacts);
+    assert!(!a.regularized && !a.fallback);
+    let all: Vec<usize> = (0..a.sigma.len()).collect();
+    let tan: Vec<usize> = (0..a.tangent.len()).collect();
+    let (d_sigma, d_tan) = (rel(&a.sigma, &b.sigma, &all), rel(&a.tangent, &b.tangent, &tan));
+    let d_dr = rel(&c.sigma, &a.sigma, &T_ROWS);
+    eprintln!(
+        "granular RVE_17, {} contacts, Newton {} iterations: sparse against dense LU Σ {d_sigma:.1e}, tangent {d_tan:.1e}; dynamic relaxation {d_dr:.1e}",
+        a.contacts, a.iterations
+    );
+    assert!(d_sigma <= 1e-10 && d_tan <= 1e-10);
+    assert!(d_dr <= 1e-6, "{d_dr:e}");
+}

@@ -479,8 +479,7 @@ impl Realization {
         Ok(r)
     }
 
-    /// The candidate pairs without a bond, the sparse interior pattern (affine boundaries with
-    /// beams) and the linear response of the intact realization (small-displacement beams).
+    /// The candidate pairs without a bond, the sparse interior pattern (affine boundaries) and the linear response of the intact realization (small-displacement beams).
     fn finish(&mut self, spec: &RveSpec) {
         self.loose_pairs = self
             .model
@@ -490,7 +489,9 @@ impl Realization {
             .filter(|(_, p)| p.bond.is_none())
             .map(|(k, _)| k)
             .collect();
-        if self.constraints.is_none() && !self.model.bonds().is_empty() {
+        // Granular and interface-bonded RVEs too: their tangents go to the sparse LU when
+        // contacts or interfaces act in a large RVE (the bond pattern itself is then empty).
+        if self.constraints.is_none() {
             self.pattern = SparsePattern::new(&self.model, &self.pres).map(Arc::new);
         }
         if spec.kinematics == BondKinematics::Linear && !self.model.bonds().is_empty() {
