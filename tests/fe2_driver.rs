@@ -248,6 +248,21 @@ fn one_and_two_threads_give_bitwise_the_same_run_with_periodic_rves() {
     bitwise_on_one_and_two_threads(&sets);
 }
 
+/// The same with RVE_15 cells on a 2 × 4 mesh, whose damaged tangents go to the sparse LU
+/// (372 free DOFs: `micro_dem::statics::sparse::LuPattern`).
+#[test]
+fn one_and_two_threads_give_bitwise_the_same_run_with_large_rves() {
+    let sets = ["mesh.nx=2", "mesh.ny=4", "output.vtk=false", "rve.size=15"];
+    let su = setup(1, &sets);
+    let real = su.material.realization(0);
+    assert!(
+        real.pattern.as_ref().is_some_and(|p| p.lu().is_some()),
+        "{} free DOFs",
+        real.pres.free().len()
+    );
+    bitwise_on_one_and_two_threads(&sets);
+}
+
 fn bitwise_on_one_and_two_threads(sets: &[&str]) {
     let a = setup(1, sets);
     let b = setup(2, sets);

@@ -550,7 +550,10 @@ fn large_granular_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation()
     assert!(!a.regularized && !a.fallback);
     let all: Vec<usize> = (0..a.sigma.len()).collect();
     let tan: Vec<usize> = (0..a.tangent.len()).collect();
-    let (d_sigma, d_tan) = (rel(&a.sigma, &b.sigma, &all), rel(&a.tangent, &b.tangent, &tan));
+    let (d_sigma, d_tan) = (
+        rel(&a.sigma, &b.sigma, &all),
+        rel(&a.tangent, &b.tangent, &tan),
+    );
     let d_dr = rel(&c.sigma, &a.sigma, &T_ROWS);
     eprintln!(
         "granular RVE_17, {} contacts, Newton {} iterations: sparse against dense LU Σ {d_sigma:.1e}, tangent {d_tan:.1e}; dynamic relaxation {d_dr:.1e}",
