@@ -460,7 +460,7 @@ impl Workspace {
 
     /// Solves with the held factorization for the columns of `x` (free-DOF order; the
     /// multiplier rows after them for a dense saddle-point system).
-    fn solve_held(&mut self, mut x: MatMut<'_, f64>) {
+    fn solve_held(&mut self, x: MatMut<'_, f64>) {
         match self.held {
             Held::Nothing => unreachable!("solve without a factorization"),
             Held::Dense => self.lu.as_mut().expect("factorized").solve(x),
@@ -471,36 +471,33 @@ impl Workspace {
                     .and_then(|p| p.lu())
                     .expect("sparse LU");
                 let sp = self.sparse_lu.as_mut().expect("sparse LU");
-                for c in 0..x.ncols() {
-                    for i in 0..self.nf {
-                        self.step[p.position(i)] = x[(i, c)];
-                    }
-                    sp.solve(
-                        p,
-                        MatMut::from_column_major_slice_mut(&mut self.step, self.nf, 1),
-                    );
-                    for i in 0..self.nf {
-                        x[(i, c)] = self.step[p.position(i)];
-                    }
-                }
+                solve_in_ordering(x, &mut self.step, |i| p.position(i), |y| sp.solve(p, y));
             }
             Held::Sparse => {
                 let p = self.pattern.as_deref().expect("sparse");
                 let sp = self.sparse.as_mut().expect("sparse");
-                // Into the factorized ordering and back, column by column through `step`.
-                for c in 0..x.ncols() {
-                    for i in 0..self.nf {
-                        self.step[p.position(i)] = x[(i, c)];
-                    }
-                    sp.solve(
-                        p,
-                        MatMut::from_column_major_slice_mut(&mut self.step, self.nf, 1),
-                    );
-                    for i in 0..self.nf {
-                        x[(i, c)] = self.step[p.position(i)];
-                    }
-                }
+                solve_in_ordering(x, &mut self.step, |i| p.position(i), |y| sp.solve(p, y));
             }
+        }
+    }
+}
+
+/// Solves for every column of `x` (free-DOF order) with `solve`, which works in a factorized
+/// ordering (free DOF `i` at `position(i)`): into it and back, column by column through `step`.
+fn solve_in_ordering(
+    mut x: MatMut<'_, f64>,
+    step: &mut [f64],
+    position: impl Fn(usize) -> usize,
+    mut solve: impl FnMut(MatMut<'_, f64>),
+) {
+    let nf = step.len();
+    for c in 0..x.ncols() {
+        for i in 0..nf {
+            step[position(i)] = x[(i, c)];
+        }
+        solve(MatMut::from_column_major_slice_mut(step, nf, 1));
+        for i in 0..nf {
+            x[(i, c)] = step[position(i)];
         }
     }
 }
