@@ -22,7 +22,8 @@
 //! contact candidates. [`LuPattern`] holds the pattern of every pair that can interact (bonds,
 //! candidates, interfaces: one pattern for every state), ordered by minimum degree on that
 //! graph, and faer's symbolic LU of it; [`SparseLu`] refactorizes numerically with partial
-//! pivoting (faer's supernodal kernel). faer reports only structural singularity, so every
+//! pivoting (faer's supernodal kernel where the factor's flops per entry exceed 20, the
+//! simplicial one below). faer reports only structural singularity, so every
 //! factorization is checked by solving `K x = K 1`: factors that miss `x = 1` by more than
 //! 1e-8 (a vanishing pivot, a mechanism) are refused and the caller takes the dense LU, which
 //! measures its pivots and regularizes. Models below [`SPARSE_LU_MIN_DOFS`] free DOFs keep the
