@@ -241,3 +241,54 @@ fn rigid_rotation_of_an_interface_rve_is_stress_free() {
     assert!(t_max <= 1e-10 * t_ref && m_max <= 1e-10 * t_ref);
     assert!(cfg.interface.iter().all(|s| s.kappa == 0.0));
 }
+
+/// An interface-bonded RVE_15 (372 free DOFs): its tangent, interfaces acting, goes to the
+/// sparse LU (`micro_dem::statics::sparse::LuPattern`). Elastic and on the softening branch
+/// from a committed softened state, its response equals the dense LU's to round-off and
+/// dynamic relaxation's to 1e-4.
+#[test]
+fn a_large_interface_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() {
+    use micro_dem::statics::SparsePattern;
+    use std::sync::Arc;
+    let spec = interface_spec(15);
+    let sparse = Realization::build(&spec, 7).unwrap();
+    assert!(
+        sparse.pattern.as_ref().is_some_and(|p| p.lu().is_some()),
+        "{} free DOFs",
+        sparse.pres.free().len()
+    );
+    let mut dense = Realization::build(&spec, 7).unwrap();
+    let without = dense
+        .pattern
+        .as_ref()
+        .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
+    dense.set_pattern(without);
+    let v = Configuration::virgin(&sparse);
+    // Load steps along the generic direction until an interface has softened.
+    let mut from = v.clone();
+    let mut s = 0.0;
+    while from.interface.iter().all(|st| st.kappa == 0.0) {
+        s += 5e-5;
+        assert!(s < 0.02, "no softening");
+        from = eval(&sparse, &spec, None, &generic_g(s), &from).1;
+    }
+    for (what, c, g) in [
+        ("elastic", &v, generic_g(2e-5)),
+        ("softening", &from, generic_g(s + 5e-5)),
+    ] {
+        let (a, na) = eval(&sparse, &spec, None, &g, c);
+        let (b, _) = eval(&dense, &spec, None, &g, c);
+        let (e, _) = eval(&sparse, &relax_spec(&spec), None, &g, c);
+        let softened = na.interface.iter().filter(|st| st.kappa > 0.0).count();
+        let (d, dt, de) = (
+            rel(&a.sigma, &b.sigma),
+            rel(&a.tangent, &b.tangent),
+            rel(&e.sigma[..4], &a.sigma[..4]),
+        );
+        eprintln!(
+            "interface RVE_15, {what} ({softened} integration points softened): sparse against dense LU Σ {d:.1e}, tangent {dt:.1e}; dynamic relaxation T {de:.1e}"
+        );
+        assert!(d <= 1e-10 && dt <= 1e-10, "{what}: {d:e} {dt:e}");
+        assert!(de <= 1e-4, "{what}: {de:e}");
+    }
+}

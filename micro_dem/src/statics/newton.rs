@@ -1342,8 +1342,13 @@ pub fn condense(
         let rhs_k = cons.map(|(c, _)| c);
         let target = {
             let elements = std::mem::take(&mut ws.elements);
+            // The bond pattern holds beams only (an interface's tangent is cohesive, but not
+            // in it).
+            let beams_only = elements
+                .iter()
+                .all(|(kind, _, _)| matches!(kind, ElementKind::Beam(_)));
             let target = if rhs_k.is_none()
-                && contacts == 0
+                && beams_only
                 && let (Some(p), Some(sp)) = (ws.pattern.as_deref(), ws.sparse.as_mut())
             {
                 sp.a.fill(0.0);
