@@ -20,9 +20,8 @@ mod common;
 
 use common::median;
 use criterion::{Criterion, criterion_group};
-use micro_dem::statics::{Breaking, SparsePattern};
+use micro_dem::statics::Breaking;
 use std::hint::black_box;
-use std::sync::Arc;
 use std::time::Duration;
 
 const SIZES: [u32; 5] = [13, 15, 17, 19, 25];
@@ -76,11 +75,7 @@ fn case(size: u32) -> Case {
     sparse.linear = None;
     let mut dense = Realization::build(&spec, 7).unwrap();
     dense.linear = None;
-    let without_lu = dense
-        .pattern
-        .as_ref()
-        .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
-    dense.set_pattern(without_lu);
+    dense.use_dense_lu();
     let v = Configuration::virgin(&sparse);
     // The smallest of the loads 1, 2, 3, … × H that breaks a twentieth of the bonds and sets
     // ten contacts in action.

@@ -248,8 +248,6 @@ fn rigid_rotation_of_an_interface_rve_is_stress_free() {
 /// dynamic relaxation's to 1e-4.
 #[test]
 fn a_large_interface_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() {
-    use micro_dem::statics::SparsePattern;
-    use std::sync::Arc;
     let spec = interface_spec(15);
     let sparse = Realization::build(&spec, 7).unwrap();
     assert!(
@@ -258,11 +256,7 @@ fn a_large_interface_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxatio
         sparse.pres.free().len()
     );
     let mut dense = Realization::build(&spec, 7).unwrap();
-    let without = dense
-        .pattern
-        .as_ref()
-        .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
-    dense.set_pattern(without);
+    dense.use_dense_lu();
     let v = Configuration::virgin(&sparse);
     // Load steps along the generic direction until an interface has softened.
     let mut from = v.clone();

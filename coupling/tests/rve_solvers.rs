@@ -454,8 +454,6 @@ fn linear_rve_converges_in_one_newton_step() {
 /// round-off, T, M and the condensed tangent, and the explicit solver agrees with it to 1e-4.
 #[test]
 fn large_damaged_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() {
-    use micro_dem::statics::SparsePattern;
-    use std::sync::Arc;
     let spec = RveSpec {
         size: 17,
         ..RveSpec::seed_beam()
@@ -474,11 +472,7 @@ fn large_damaged_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() 
     assert!(sparse.pattern.as_ref().is_some_and(|p| p.lu().is_some()));
     let mut dense = Realization::build(&spec, 7).unwrap();
     dense.linear = None;
-    let without = dense
-        .pattern
-        .as_ref()
-        .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
-    dense.set_pattern(without);
+    dense.use_dense_lu();
     // Lateral expansion with axial compression breaks the lateral beams; their pairs press.
     let g = |s: f64| micropolar_g([[0.02 * s, 0.0], [0.0, -0.06 * s]], 0.0, [0.0, 0.0]);
     let v = Configuration::virgin(&sparse);
@@ -526,8 +520,6 @@ fn large_damaged_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() 
 /// well, with the same response as the dense LU to round-off and as dynamic relaxation to 1e-6.
 #[test]
 fn large_granular_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation() {
-    use micro_dem::statics::SparsePattern;
-    use std::sync::Arc;
     let spec = RveSpec {
         cohesion: Cohesion::None,
         ..beam_spec(17)
@@ -536,11 +528,7 @@ fn large_granular_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation()
     assert!(sparse.model.bonds().is_empty());
     assert!(sparse.pattern.as_ref().is_some_and(|p| p.lu().is_some()));
     let mut dense = Realization::build(&spec, 7).unwrap();
-    let without = dense
-        .pattern
-        .as_ref()
-        .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
-    dense.set_pattern(without);
+    dense.use_dense_lu();
     let g = micropolar_g([[-1e-4, 2e-5], [0.0, -1.5e-4]], 0.0, [0.0; 2]);
     let v = Configuration::virgin(&sparse);
     let (a, _) = eval(&sparse, &spec, None, &g, &v);

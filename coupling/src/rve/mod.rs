@@ -529,6 +529,16 @@ impl Realization {
         }
     }
 
+    /// Makes every tangent with contacts or interfaces take the dense LU whatever the RVE's
+    /// size (the reference of comparisons and benchmarks of the sparse LU).
+    pub fn use_dense_lu(&mut self) {
+        let without = self
+            .pattern
+            .as_ref()
+            .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
+        self.set_pattern(without);
+    }
+
     /// Drops the factorizations the pooled workspaces hold (benchmarks of the cold path).
     pub fn forget_factorizations(&self) {
         if let Ok(mut p) = self.pool.lock() {
