@@ -14,12 +14,18 @@
 //!
 //! The same packing twice more: cohesionless (`granular_…`, RVE_15 and RVE_17: biaxial
 //! compression from the unloaded state, every contact a Newton unknown of its own) and bonded
-//! by interfaces (`interface_…`, RVE_15 and RVE_19: one load step on the softening branch, seed ch. 5).
+//! by interfaces (`interface_…`, RVE_15 and RVE_19: one load step on the softening branch,
+//! seed ch. 5). And as periodic cells (`periodic_…`, RVE_11, 13, 19: bonds broken by a generic
+//! load, then one response in compression with contacts), whose saddle-point systems take the
+//! sparse LU with the ties eliminated (`micro_dem::statics::tied`) against the dense LU of the
+//! whole saddle-point matrix.
 //!
 //! `cargo bench -p coupling --bench rve_contacts`
 
 use coupling::rve::tangent::{condensation_in, micropolar_g};
-use coupling::rve::{Cohesion, Configuration, Realization, RveResponse, RveSpec, evaluate};
+use coupling::rve::{
+    Boundary, Cohesion, Configuration, Realization, RveResponse, RveSpec, evaluate,
+};
 mod common;
 
 use common::median;
@@ -36,6 +42,8 @@ const SIZES: [u32; 5] = [13, 15, 17, 19, 25];
 const GRANULAR_SIZES: [u32; 2] = [15, 17];
 /// The interface-bonded sizes.
 const INTERFACE_SIZES: [u32; 2] = [15, 19];
+/// The periodic cells (their saddle-point systems: the tied sparse LU against the dense LU).
+const PERIODIC_SIZES: [u32; 3] = [11, 13, 19];
 
 fn load(scale: f64) -> [f64; 10] {
     micropolar_g(
@@ -230,12 +238,60 @@ fn interface_case(size: u32) -> Case {
     cs
 }
 
+/// A periodic cell of the same lattice, its bonds broken by a generic load and then compressed
+/// onto contacts; the response is the next one in compression (`micro_dem::statics::tied`
+/// against the dense saddle-point LU).
+fn periodic_case(size: u32) -> Case {
+    let spec = RveSpec {
+        size,
+        boundary: Boundary::Periodic,
+        ..RveSpec::seed_beam()
+    };
+    let rule = match spec.cohesion {
+        Cohesion::Beam { breaking, .. } => breaking,
+        Cohesion::Interface { .. } | Cohesion::None => None,
+    };
+    let generic = |s: f64| {
+        micropolar_g(
+            [[s, 0.3 * s], [0.1 * s, -0.2 * s]],
+            0.05 * s,
+            [0.1 * s, -0.07 * s],
+        )
+    };
+    let (sparse, dense) = realizations(&spec);
+    assert!(sparse.tied.is_some(), "RVE_{size}: no tied sparse LU");
+    let v = Configuration::virgin(&sparse);
+    let mut broken = v.clone();
+    evaluate(&sparse, &spec, rule.as_ref(), &generic(0.03), &v, &mut broken).unwrap();
+    let mut from = broken.clone();
+    evaluate(&sparse, &spec, None, &generic(-0.01), &broken, &mut from).unwrap();
+    let nb = from.broken.iter().filter(|x| **x).count();
+    let cs = Case {
+        group: format!("periodic_{size}"),
+        sparse,
+        dense,
+        spec,
+        rule: None,
+        from,
+        g: generic(-0.0101),
+    };
+    announce(
+        &cs,
+        &format!(
+            "{} images, from the damaged state ({nb} bonds broken) in compression",
+            cs.sparse.images.len()
+        ),
+    );
+    cs
+}
+
 fn cases() -> Vec<Case> {
     SIZES
         .into_iter()
         .map(beam_case)
         .chain(GRANULAR_SIZES.into_iter().map(granular_case))
         .chain(INTERFACE_SIZES.into_iter().map(interface_case))
+        .chain(PERIODIC_SIZES.into_iter().map(periodic_case))
         .collect()
 }
 

@@ -380,3 +380,80 @@ fn periodic_moduli_do_not_depend_on_the_size_and_affine_ones_converge_from_above
     assert!(a5.0 > p5.0 && a13.0 > p13.0);
     assert!(a5.1 > 2.0 * a13.1);
 }
+
+/// Largest difference of two responses' Σ and tangent, relative to the largest entry of each.
+fn difference(a: &coupling::rve::RveResponse, b: &coupling::rve::RveResponse) -> f64 {
+    let d = |x: &[f64], y: &[f64]| {
+        let s = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        x.iter()
+            .zip(y)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
+            / s
+    };
+    d(&a.sigma, &b.sigma).max(d(&a.tangent, &b.tangent))
+}
+
+/// A periodic RVE_13 (169 members, 28 images: 678 saddle-point rows) solves its Newton steps and
+/// its condensation on the sparse LU with the ties eliminated (`micro_dem::statics::tied`):
+/// intact, breaking bonds, and from that damaged state compressed onto contacts, its response
+/// equals
+/// the dense saddle-point LU's to round-off (bound 1e-10: the two eliminations differ in the
+/// order of their operations only) with the same bonds broken, and dynamic relaxation's to 1e-4.
+#[test]
+fn a_large_periodic_cell_solves_by_the_tied_sparse_lu_like_the_dense_lu() {
+    let spec = periodic(13, 1.0);
+    let rule = rule_of(&spec);
+    let mut tied = Realization::build(&spec, 7).unwrap();
+    tied.linear = None;
+    assert!(tied.tied.is_some(), "the cell takes the tied sparse LU");
+    let mut dense = Realization::build(&spec, 7).unwrap();
+    dense.linear = None;
+    dense.use_dense_lu();
+    assert!(dense.tied.is_none());
+    let mut relax_spec = spec;
+    relax_spec.solver.kind = coupling::rve::SolverKind::Relax;
+    relax_spec.solver.relax.tol = 1e-9;
+    let v = Configuration::virgin(&tied);
+    let generic = |s: f64| {
+        micropolar_g(
+            [[s, 0.3 * s], [0.1 * s, -0.2 * s]],
+            0.05 * s,
+            [0.1 * s, -0.07 * s],
+        )
+    };
+    // Elastic; breaking bonds; from the damaged state, compressed onto contacts.
+    let (_, broken) = eval(&tied, &spec, rule.as_ref(), &generic(0.03), &v);
+    for (what, g, rule, from) in [
+        ("elastic", generic(0.01), None, &v),
+        ("breaking", generic(0.03), rule.as_ref(), &v),
+        ("damaged, contacts", generic(-0.01), None, &broken),
+    ] {
+        let (a, ca) = eval(&tied, &spec, rule, &g, from);
+        let (b, cb) = eval(&dense, &spec, rule, &g, from);
+        assert_eq!(ca.broken, cb.broken, "{what}: the same bonds break");
+        assert!(!a.regularized && !a.fallback, "{what}");
+        assert!(
+            ca.is_periodic(&tied, 1e-12),
+            "{what}: images follow their members"
+        );
+        let d = difference(&a, &b);
+        // Relaxation with the tied solution's broken set: the same equilibrium.
+        let mut from = from.clone();
+        from.broken.clone_from(&ca.broken);
+        let (c, _) = eval(&tied, &relax_spec, None, &g, &from);
+        let t = |r: &coupling::rve::RveResponse| [r.t[0][0], r.t[0][1], r.t[1][0], r.t[1][1]];
+        let tn = t(&a).iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let dr = t(&a)
+            .iter()
+            .zip(t(&c))
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+            / tn;
+        eprintln!(
+            "periodic RVE_13, {what}: {} bonds broken, {} contacts; tied against dense LU Σ and tangent {d:.1e}; relaxation T {dr:.1e}",
+            ca.broken.iter().filter(|x| **x).count(),
+            a.contacts
+        );
+        assert!(d <= 1e-10, "{what}: {d:e}");
+        assert!(dr <= 1e-4, "{what}: {dr:e}");
+    }
+}

@@ -223,6 +223,40 @@ fn condensed_tangent_equals_central_differences_periodic_boundary() {
     );
 }
 
+/// The same checks on a periodic RVE_11 (121 members, 510 saddle-point rows), whose systems go
+/// to the sparse LU with the ties eliminated, the translations pinned and the mean rows
+/// bordered (`micro_dem::statics::tied`): a wrong elimination (`K s`, `Tᵀ b`), a lost
+/// translation or a wrong border row shows at O(1) in the tangent.
+#[test]
+fn condensed_tangent_equals_central_differences_large_periodic_cell() {
+    let spec = RveSpec {
+        boundary: coupling::rve::Boundary::Periodic,
+        ..beam_spec(11)
+    };
+    let mut real = Realization::build(&spec, 7).unwrap();
+    assert!(real.tied.is_some(), "the cell takes the tied sparse LU");
+    real.linear = None;
+    let v = Configuration::virgin(&real);
+    let g = generic_g(0.01);
+    let (_, cfg) = eval(&real, &spec, None, &g, &v);
+    assert!(cfg.is_periodic(&real, 1e-14), "images follow their members");
+    check(&real, &spec, &g, &v, "periodic RVE_11, elastic (tied)");
+    let cfg = damaged(&real, &spec, &generic_g(0.03));
+    assert!(
+        cfg.is_periodic(&real, 1e-12),
+        "damaged: images follow their members"
+    );
+    let (r, _) = eval(&real, &spec, None, &generic_g(-0.01), &cfg);
+    assert!(r.contacts > 0, "the compression closes contacts");
+    check(
+        &real,
+        &spec,
+        &generic_g(-0.01),
+        &cfg,
+        "periodic RVE_11, damaged + contact (tied)",
+    );
+}
+
 fn tnorm(t: &[[f64; 2]; 2]) -> f64 {
     (t[0][0].powi(2) + t[0][1].powi(2) + t[1][0].powi(2) + t[1][1].powi(2)).sqrt()
 }

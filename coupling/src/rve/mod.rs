@@ -75,7 +75,7 @@ use micro_dem::homogenize::rve::{Assembly, Rve, RveSize};
 use micro_dem::statics::Breaking;
 use micro_dem::statics::{
     BondKinematics, BreakEvent, Constraint, EquilibriumReport, NewtonOptions, Prescribed,
-    RelaxOptions, SparsePattern, StaticModel, StaticsError, StaticsParams, Workspace,
+    RelaxOptions, SparsePattern, StaticModel, StaticsError, StaticsParams, TiedPattern, Workspace,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -296,6 +296,9 @@ pub struct Realization {
     pub loose_pairs: Vec<usize>,
     /// The sparse symbolic analysis of the interior stiffness (affine boundaries with beams).
     pub pattern: Option<Arc<SparsePattern>>,
+    /// A periodic cell's ties and the sparse LU pattern of its reduced stiffness
+    /// (`micro_dem::statics::tied`); `None` keeps the dense saddle-point LU.
+    pub tied: Option<Arc<TiedPattern>>,
     /// Solver workspaces, one per evaluation running at a time ([`Self::workspace`]).
     pool: Mutex<Vec<Workspace>>,
 }
@@ -473,6 +476,7 @@ impl Realization {
             linear: None,
             loose_pairs: Vec::new(),
             pattern: None,
+            tied: None,
             pool: Mutex::new(Vec::new()),
         };
         r.finish(spec);
@@ -491,8 +495,11 @@ impl Realization {
             .collect();
         // Granular and interface-bonded RVEs too: their tangents go to the sparse LU when
         // contacts or interfaces act in a large RVE (the bond pattern itself is then empty).
-        if self.constraints.is_none() {
-            self.pattern = SparsePattern::new(&self.model, &self.pres).map(Arc::new);
+        match &self.constraints {
+            None => self.pattern = SparsePattern::new(&self.model, &self.pres).map(Arc::new),
+            Some((c, _)) => {
+                self.tied = TiedPattern::new(&self.model, &self.pres, c.as_ref()).map(Arc::new)
+            }
         }
         if spec.kinematics == BondKinematics::Linear && !self.model.bonds().is_empty() {
             self.linear = tangent::linear_cache(self);
@@ -513,6 +520,7 @@ impl Realization {
         let ws = ws.unwrap_or_else(|| {
             let k = self.constraints.as_ref().map_or(0, |(c, _)| c.nrows());
             Workspace::with_pattern(&self.model, &self.pres, k, self.pattern.clone())
+                .with_tied(self.tied.clone())
         });
         PooledWorkspace {
             ws: Some(ws),
@@ -529,13 +537,15 @@ impl Realization {
         }
     }
 
-    /// Makes every tangent with contacts or interfaces take the dense LU whatever the RVE's
-    /// size (the reference of comparisons and benchmarks of the sparse LU).
+    /// Makes every tangent with contacts or interfaces, and every periodic cell's
+    /// saddle-point system, take the dense LU whatever the RVE's size (the reference of
+    /// comparisons and benchmarks of the sparse LU).
     pub fn use_dense_lu(&mut self) {
         let without = self
             .pattern
             .as_ref()
             .map(|p| Arc::new(SparsePattern::clone(p).without_lu()));
+        self.tied = None;
         self.set_pattern(without);
     }
 

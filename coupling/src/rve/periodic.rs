@@ -216,6 +216,7 @@ pub(super) fn build(spec: &RveSpec, seed: u64) -> Result<Realization, SpecError>
         linear: None,
         loose_pairs: Vec::new(),
         pattern: None,
+        tied: None,
         pool: Mutex::new(Vec::new()),
     };
     r.finish(spec);

@@ -44,6 +44,7 @@ pub mod model;
 pub mod newton;
 pub mod relax;
 pub mod sparse;
+pub mod tied;
 
 pub use model::{AssemblyStats, ContactCandidate};
 pub use model::{
@@ -58,3 +59,4 @@ pub use newton::{
 pub use newton::{break_one_at_a_time, condense, equilibrate, internal_forces};
 pub use relax::{RelaxOptions, relax};
 pub use sparse::{SparseLdlt, SparsePattern};
+pub use tied::TiedPattern;

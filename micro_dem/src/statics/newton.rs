@@ -64,6 +64,7 @@
 use super::model::Breaking;
 use super::model::{AssemblyStats, ElementKind, Sink, StaticModel};
 use super::sparse::{LuPattern, SparseLdlt, SparseLu, SparsePattern};
+use super::tied::{TiedLu, TiedPattern};
 use crate::bond::interface::IpState;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
@@ -326,6 +327,8 @@ enum Held {
     Sparse,
     /// The sparse LU of a tangent with contacts or interfaces ([`super::sparse::LuPattern`]).
     SparseLu,
+    /// The sparse LU of a saddle-point system with ties eliminated ([`super::tied`]).
+    Tied,
 }
 
 /// Reusable buffers of the solvers for one model, one set of prescribed DOFs and `k`
@@ -341,6 +344,8 @@ pub struct Workspace {
     pattern: Option<Arc<SparsePattern>>,
     sparse: Option<SparseLdlt>,
     sparse_lu: Option<SparseLu>,
+    /// Constraints that are mostly ties (a periodic cell): their reduced sparse LU.
+    tied: Option<(Arc<TiedPattern>, TiedLu)>,
     held: Held,
     /// The held factorization is of the state-independent tangent of this broken set.
     held_linear: bool,
@@ -396,6 +401,7 @@ impl Workspace {
             sparse: pattern.as_deref().map(SparseLdlt::new),
             sparse_lu: pattern.as_deref().and_then(|p| p.lu()).map(SparseLu::new),
             pattern,
+            tied: None,
             held: Held::Nothing,
             held_linear: false,
             held_broken: Vec::new(),
@@ -410,6 +416,18 @@ impl Workspace {
             k,
             nf,
         }
+    }
+
+    /// Solves the constrained systems through `tied` (built for this model and constraint
+    /// matrix, [`TiedPattern::new`]) instead of the dense saddle-point LU.
+    pub fn with_tied(mut self, tied: Option<Arc<TiedPattern>>) -> Self {
+        self.tied = tied
+            .filter(|t| t.dims() == (self.r.len(), self.k))
+            .map(|t| {
+                let lu = TiedLu::new(&t);
+                (t, lu)
+            });
+        self
     }
 
     /// Internal forces of the last evaluation (all DOFs).
@@ -477,6 +495,10 @@ impl Workspace {
                 let p = self.pattern.as_deref().expect("sparse");
                 let sp = self.sparse.as_mut().expect("sparse");
                 solve_in_ordering(x, &mut self.step, |i| p.position(i), |y| sp.solve(p, y));
+            }
+            Held::Tied => {
+                let (p, lu) = self.tied.as_mut().expect("tied");
+                lu.solve(p, x);
             }
         }
     }
@@ -560,6 +582,29 @@ impl Sink for LuSink<'_> {
     }
 }
 
+/// Adds internal forces into `r` and tangent blocks into the reduced matrix of ties
+/// ([`super::tied`]).
+struct TiedSink<'a> {
+    r: &'a mut [f64],
+    p: &'a TiedPattern,
+    m: &'a mut TiedLu,
+}
+
+impl Sink for TiedSink<'_> {
+    fn element(
+        &mut self,
+        kind: ElementKind,
+        dofs: &[usize; 6],
+        r: &[f64; 6],
+        k: Option<&Matrix6<f64>>,
+    ) {
+        add_forces(self.r, dofs, r);
+        if let Some(ke) = k {
+            self.m.add_element(self.p, kind, dofs, ke);
+        }
+    }
+}
+
 /// Adds internal forces into `r` and, if given, free-free tangent entries into `k`.
 struct TangentSink<'a> {
     r: &'a mut [f64],
@@ -594,21 +639,51 @@ impl Sink for TangentSink<'_> {
     }
 }
 
-/// Gram matrix `C_f C_fᵀ` of the constraints over the free DOFs, factorized.
-pub(crate) struct Gram(Option<nalgebra::linalg::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>);
+/// Gram matrix `C_f C_fᵀ` of the constraints over the free DOFs, factorized, and the nonzeros
+/// of `C` by row and by column: a periodic cell's `C` has two entries in most of its rows
+/// (its ties), so every product with `C` goes through them. The sums run over ascending DOFs
+/// (rows) as over the dense matrix, skipping only zero terms.
+pub(crate) struct Gram {
+    lu: Option<nalgebra::linalg::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    /// Per row, `(DOF, value)`; per DOF, `(row, value)`.
+    rows: Vec<Vec<(usize, f64)>>,
+    cols: Vec<Vec<(usize, f64)>>,
+}
 
 impl Gram {
     pub(crate) fn new(cons: Option<&Constraint<'_>>, pres: &Prescribed) -> Self {
-        Gram(cons.map(|c| {
-            let k = c.rows();
-            nalgebra::DMatrix::from_fn(k, k, |i, j| {
-                pres.free()
-                    .iter()
-                    .map(|&d| c.c[(i, d)] * c.c[(j, d)])
-                    .sum::<f64>()
-            })
-            .lu()
-        }))
+        let Some(c) = cons else {
+            return Gram {
+                lu: None,
+                rows: Vec::new(),
+                cols: Vec::new(),
+            };
+        };
+        let mut rows = vec![Vec::new(); c.rows()];
+        let mut cols = vec![Vec::new(); c.c.ncols()];
+        for (d, col) in cols.iter_mut().enumerate() {
+            for (i, row) in rows.iter_mut().enumerate() {
+                let v = c.c[(i, d)];
+                if v != 0.0 {
+                    row.push((d, v));
+                    col.push((i, v));
+                }
+            }
+        }
+        let k = c.rows();
+        let mut g = nalgebra::DMatrix::<f64>::zeros(k, k);
+        for &d in pres.free() {
+            for &(i, vi) in &cols[d] {
+                for &(j, vj) in &cols[d] {
+                    g[(i, j)] += vi * vj;
+                }
+            }
+        }
+        Gram {
+            lu: Some(g.lu()),
+            rows,
+            cols,
+        }
     }
 
     /// The least-squares multipliers `argmin ‖r_f − C_fᵀ λ‖` into `lambda`, and `r − Cᵀλ`
@@ -620,12 +695,16 @@ impl Gram {
         r: &mut [f64],
         lambda: &mut [f64],
     ) {
-        let (Some(lu), Some(c)) = (&self.0, cons) else {
+        let (Some(lu), Some(c)) = (&self.lu, cons) else {
             return;
         };
         let k = c.rows();
         let rhs = nalgebra::DVector::from_fn(k, |i, _| {
-            pres.free().iter().map(|&d| c.c[(i, d)] * r[d]).sum::<f64>()
+            self.rows[i]
+                .iter()
+                .filter(|(d, _)| !pres.is_fixed(*d))
+                .map(|&(d, v)| v * r[d])
+                .sum::<f64>()
         });
         let l = lu
             .solve(&rhs)
@@ -633,30 +712,36 @@ impl Gram {
         lambda.copy_from_slice(l.as_slice());
         for &d in pres.free() {
             let mut s = 0.0;
-            for i in 0..k {
-                s += c.c[(i, d)] * l[i];
+            for &(i, v) in &self.cols[d] {
+                s += v * l[i];
             }
             r[d] -= s;
         }
     }
-}
 
-/// Largest relative constraint violation `max |C q − b| / max(|b|, |C||q|)`.
-pub(crate) fn violation(cons: Option<&Constraint<'_>>, q: &[f64]) -> f64 {
-    let Some(c) = cons else {
-        return 0.0;
-    };
-    let (mut v, mut scale) = (0.0f64, f64::MIN_POSITIVE);
-    for i in 0..c.rows() {
-        let (mut s, mut a) = (0.0, 0.0);
-        for (d, qd) in q.iter().enumerate() {
-            s += c.c[(i, d)] * qd;
-            a += (c.c[(i, d)] * qd).abs();
-        }
-        v = v.max((s - c.rhs[i]).abs());
-        scale = scale.max(c.rhs[i].abs()).max(a);
+    /// `(C q)_i` of row `i`.
+    fn row_times(&self, i: usize, q: &[f64]) -> f64 {
+        self.rows[i].iter().map(|&(d, v)| v * q[d]).sum()
     }
-    v / scale
+
+    /// Largest relative constraint violation `max |C q − b| / max(|b|, |C||q|)` (0 without
+    /// constraints).
+    pub(crate) fn violation(&self, cons: Option<&Constraint<'_>>, q: &[f64]) -> f64 {
+        let Some(c) = cons else {
+            return 0.0;
+        };
+        let (mut v, mut scale) = (0.0f64, f64::MIN_POSITIVE);
+        for i in 0..c.rows() {
+            let (mut s, mut a) = (0.0, 0.0);
+            for &(d, cd) in &self.rows[i] {
+                s += cd * q[d];
+                a += (cd * q[d]).abs();
+            }
+            v = v.max((s - c.rhs[i]).abs());
+            scale = scale.max(c.rhs[i].abs()).max(a);
+        }
+        v / scale
+    }
 }
 
 /// Scaled residual measures over the free DOFs: (max norm, 2-norm), moments / `ls`.
@@ -788,7 +873,7 @@ pub fn equilibrate(
         rep.residuals.push(rel);
         rep.stats = stats;
         rep.iterations = it;
-        if (rel <= opts.tol && violation(cons, q) <= 1e-10) || nf == 0 {
+        if (rel <= opts.tol && gram.violation(cons, q) <= 1e-10) || nf == 0 {
             ws.r.copy_from_slice(&ws.r_old);
             return Ok(rep);
         }
@@ -819,8 +904,7 @@ pub fn equilibrate(
         }
         if let Some(c) = cons {
             for i in 0..k {
-                let cq: f64 = (0..q.len()).map(|d| c.c[(i, d)] * q[d]).sum();
-                ws.rhs[(nf + i, 0)] = c.rhs[i] - cq;
+                ws.rhs[(nf + i, 0)] = c.rhs[i] - gram.row_times(i, q);
             }
         }
         let mut rhs = std::mem::replace(&mut ws.rhs, Mat::zeros(0, 0));
@@ -853,7 +937,7 @@ pub fn equilibrate(
             let (st, mx_t, n2_t) =
                 unbalanced(model, &q_try, broken, history, pres, cons, &gram, ws);
             let rel_t = relative(mx_t, &st);
-            if mx_t.is_finite() && rel_t <= opts.tol && violation(cons, &q_try) <= 1e-10 {
+            if mx_t.is_finite() && rel_t <= opts.tol && gram.violation(cons, &q_try) <= 1e-10 {
                 converged = Some((st, rel_t));
             }
             ws.q_try = q_try;
@@ -971,6 +1055,19 @@ fn assemble_system(
         };
         ws.record = record;
         return (st, held);
+    }
+    if cons.is_some()
+        && let Some((p, m)) = ws.tied.as_mut()
+    {
+        m.clear();
+        let st = model.assemble(
+            q,
+            broken,
+            history,
+            true,
+            &mut TiedSink { r: &mut ws.r, p, m },
+        );
+        return (st, Held::Tied);
     }
     let st = assemble_dense(model, q, broken, history, pres, cons, ws, false);
     (st, Held::Dense)
@@ -1161,6 +1258,15 @@ fn factorize_system(
             return;
         }
         // Singular or indefinite: the dense path decides, and regularizes.
+        assemble_dense(model, q, broken, history, pres, cons, ws, true);
+    }
+    if target == Held::Tied {
+        let (p, m) = ws.tied.as_mut().expect("tied");
+        if m.factor(p) {
+            ws.set_held(Held::Tied, linear, broken);
+            return;
+        }
+        // Singular: the dense saddle-point path decides, and regularizes.
         assemble_dense(model, q, broken, history, pres, cons, ws, true);
     }
     let mut reg = false;
@@ -1369,6 +1475,14 @@ pub fn condense(
                     sp.add_element(p, *kind, ke);
                 }
                 Held::SparseLu
+            } else if rhs_k.is_some()
+                && let Some((p, m)) = ws.tied.as_mut()
+            {
+                m.clear();
+                for (kind, dofs, ke) in &elements {
+                    m.add_element(p, *kind, dofs, ke);
+                }
+                Held::Tied
             } else {
                 let lu = ws.dense();
                 lu.a.fill(0.0);
@@ -1389,6 +1503,19 @@ pub fn condense(
                 .expect("sparse LU");
             if ws.sparse_lu.as_mut().expect("sparse LU").factor(p) > SINGULAR_PIVOT {
                 ws.set_held(Held::SparseLu, linear, broken);
+                done = true;
+            } else {
+                let elements = std::mem::take(&mut ws.elements);
+                let lu = ws.dense();
+                lu.a.fill(0.0);
+                fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
+                ws.elements = elements;
+            }
+        }
+        if target == Held::Tied {
+            let (p, m) = ws.tied.as_mut().expect("tied");
+            if m.factor(p) {
+                ws.set_held(Held::Tied, linear, broken);
                 done = true;
             } else {
                 let elements = std::mem::take(&mut ws.elements);

@@ -386,6 +386,19 @@ fn block_ordering(
 impl LuPattern {
     /// The pattern for `model` with `pres` prescribed; `None` without a free DOF.
     pub fn new(model: &StaticModel, pres: &Prescribed) -> Option<Self> {
+        Self::mapped(model, pres, |p| p)
+    }
+
+    /// The pattern of `model` with every particle `p` standing in for `share(p)`: a pair
+    /// `(i, j)` couples the DOFs of `share(i)` and `share(j)`, so an element block adds
+    /// `Tᵀ K_e T` for the map `T` that copies a particle's DOFs from the one it shares
+    /// ([`super::tied`]). `pres` prescribes (excludes) the DOFs of the particles that stand in
+    /// for another. `None` without a free DOF.
+    pub(crate) fn mapped(
+        model: &StaticModel,
+        pres: &Prescribed,
+        share: impl Fn(usize) -> usize,
+    ) -> Option<Self> {
         let nf = pres.free().len();
         if nf == 0 {
             return None;
@@ -395,18 +408,22 @@ impl LuPattern {
             .iter()
             .map(|b| (b.i, b.j))
             .chain(model.contact_candidates().iter().map(|p| (p.i, p.j)))
-            .chain(model.interfaces().iter().map(|f| (f.i, f.j)));
+            .chain(model.interfaces().iter().map(|f| (f.i, f.j)))
+            .map(|(i, j)| (share(i), share(j)));
         let ord = block_ordering(model.len(), pres, pairs)?;
         let (col_ptr, row_idx) = ord.pattern(false);
-        let block = |dofs: [usize; 6]| ord.positions(dofs, pres, &col_ptr, &row_idx, false);
-        let dofs = |i: usize, j: usize| [3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2];
-        let bond_pos = model.bonds().iter().map(|b| block(b.dofs())).collect();
+        let block = |i: usize, j: usize| {
+            let (i, j) = (share(i), share(j));
+            let dofs = [3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2];
+            ord.positions(dofs, pres, &col_ptr, &row_idx, false)
+        };
+        let bond_pos = model.bonds().iter().map(|b| block(b.i, b.j)).collect();
         let pair_pos = model
             .contact_candidates()
             .iter()
-            .map(|p| block(dofs(p.i, p.j)))
+            .map(|p| block(p.i, p.j))
             .collect();
-        let interface_pos = model.interfaces().iter().map(|f| block(f.dofs())).collect();
+        let interface_pos = model.interfaces().iter().map(|f| block(f.i, f.j)).collect();
         let sym = SymbolicSparseColMatRef::new_checked(nf, nf, &col_ptr, None, &row_idx);
         let params = faer::sparse::linalg::lu::LuSymbolicParams {
             supernodal_flop_ratio_threshold: faer::sparse::linalg::SupernodalThreshold(0.5),
