@@ -263,6 +263,25 @@ fn one_and_two_threads_give_bitwise_the_same_run_with_large_rves() {
     bitwise_on_one_and_two_threads(&sets);
 }
 
+/// The same with periodic RVE_11 cells (121 members, 510 saddle-point rows), whose systems go
+/// to the sparse LU with the ties eliminated (`micro_dem::statics::tied`).
+#[test]
+fn one_and_two_threads_give_bitwise_the_same_run_with_large_periodic_rves() {
+    let sets = [
+        "mesh.nx=2",
+        "mesh.ny=4",
+        "output.vtk=false",
+        "rve.size=11",
+        "rve.boundary=periodic",
+    ];
+    let su = setup(1, &sets);
+    assert!(
+        su.material.realization(0).tied.is_some(),
+        "the cells take the tied sparse LU"
+    );
+    bitwise_on_one_and_two_threads(&sets);
+}
+
 fn bitwise_on_one_and_two_threads(sets: &[&str]) {
     let a = setup(1, sets);
     let b = setup(2, sets);

@@ -258,9 +258,10 @@ impl Formulation {
         match self {
             Formulation::Micropolar => &[5, 7, 9, 11, 13],
             Formulation::Gradient => &[5, 7, 9, 11],
-            // The periodic cell's saddle-point system is solved densely: RVE_13 (678
-            // unknowns) is the largest that stays practical (README, FE² RVE).
-            Formulation::MicropolarPeriodic => &[3, 5, 7, 9],
+            // From RVE_9 on the periodic cells' saddle-point systems take the tied sparse LU
+            // (`micro_dem::statics::tied`), which makes RVE_11 cells practical; a reference
+            // with RVE_19 cells on 32 × 64 did not reach its peak in 20 min (README, FE² RVE).
+            Formulation::MicropolarPeriodic => &[3, 5, 7, 9, 11],
         }
     }
 

@@ -117,11 +117,12 @@ fn announce(cs: &Case, state: &str) {
     )
     .unwrap();
     eprintln!(
-        "{}: {} particles, {} free DOFs (sparse LU: {}), {state}, {} contacts, {} Newton iterations; sparse against dense LU: T, M and tangent within {:.1e}",
+        "{}: {} particles, {} free DOFs (sparse LU: {}, tied: {}), {state}, {} contacts, {} Newton iterations; sparse against dense LU: T, M and tangent within {:.1e}",
         cs.group,
         cs.sparse.len(),
         cs.sparse.pres.free().len(),
         cs.sparse.pattern.as_ref().is_some_and(|p| p.lu().is_some()),
+        cs.sparse.tied.is_some(),
         ra.contacts,
         ra.iterations,
         difference(&ra, &rb),
@@ -262,7 +263,15 @@ fn periodic_case(size: u32) -> Case {
     assert!(sparse.tied.is_some(), "RVE_{size}: no tied sparse LU");
     let v = Configuration::virgin(&sparse);
     let mut broken = v.clone();
-    evaluate(&sparse, &spec, rule.as_ref(), &generic(0.03), &v, &mut broken).unwrap();
+    evaluate(
+        &sparse,
+        &spec,
+        rule.as_ref(),
+        &generic(0.03),
+        &v,
+        &mut broken,
+    )
+    .unwrap();
     let mut from = broken.clone();
     evaluate(&sparse, &spec, None, &generic(-0.01), &broken, &mut from).unwrap();
     let nb = from.broken.iter().filter(|x| **x).count();
@@ -350,6 +359,11 @@ fn report() {
             INTERFACE_SIZES
                 .into_iter()
                 .map(|k| ("interface", "interfaces", k)),
+        )
+        .chain(
+            PERIODIC_SIZES
+                .into_iter()
+                .map(|k| ("periodic", "beams, periodic (tied)", k)),
         );
     for (group, bonds, size) in rows {
         let (rs, rd) = (
