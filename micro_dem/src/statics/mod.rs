@@ -14,7 +14,10 @@
 //!   (the most critical bond with `p > 1` first, re-equilibrate, repeat) and the condensation
 //!   `K_bb − K_bf K_ff⁻¹ K_fb` projected onto a boundary map;
 //! * [`relax`]: dynamic relaxation (damped leapfrog with fictitious masses) on the same model,
-//!   the robust reference.
+//!   the robust reference;
+//! * [`sparse`] and [`tied`]: the sparse factorizations Newton and the condensation take (the
+//!   LDLᵀ of the bond graph, the LU once contacts act, and the LU of a periodic cell's
+//!   saddle-point system with its ties eliminated).
 //!
 //! # DOFs
 //! `q = [u_1, u_2, φ]` per particle, interleaved (`q[3p + c]`): the displacement of the centre

@@ -11,8 +11,10 @@
 //! * the sparse LU of [`super::sparse::LuPattern`] when contacts or interfaces act (their
 //!   tangent is not symmetric) in a model of at least [`super::sparse::SPARSE_LU_MIN_DOFS`]
 //!   free DOFs, and
-//! * a dense partial-pivoting LU otherwise: contacts in action in a smaller model, linear
-//!   constraints (a saddle-point system), or a singular stiffness (below).
+//! * the sparse LU of [`super::tied`] for linear constraints that are mostly ties (a periodic
+//!   cell's images following their members), with the ties eliminated, and
+//! * a dense partial-pivoting LU otherwise: contacts in action in a smaller model, other
+//!   linear constraints (a saddle-point system), or a singular stiffness (below).
 //!
 //! Both run sequentially, so the result does not depend on the thread count.
 //!
@@ -48,8 +50,9 @@
 //! `C q = b` (e.g. the minimal kinematic boundary conditions of an RVE, where only boundary
 //! averages are prescribed). They enter by Lagrange multipliers: with `λ` the loads the
 //! constraints exert (`r = Cᵀλ` in equilibrium), Newton solves the saddle-point system
-//! `[K_ff  −C_fᵀ; C_f  0] [Δq_f; λ] = [−r_f; b − C q]` by the same dense LU, and the unbalanced
-//! force is `r_f − C_fᵀ λ` with the least-squares `λ` of the current state.
+//! `[K_ff  −C_fᵀ; C_f  0] [Δq_f; λ] = [−r_f; b − C q]` by the same dense LU (by the reduced
+//! sparse LU of [`super::tied`] when the rows are mostly ties), and the unbalanced force is
+//! `r_f − C_fᵀ λ` with the least-squares `λ` of the current state.
 //!
 //! # Condensation
 //! With the prescribed DOFs `q_p = A_p g` and the constraint right-hand side `b = B g` driven

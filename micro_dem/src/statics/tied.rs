@@ -9,7 +9,7 @@
 //! 1. the ties are eliminated: `d = T d_r + s` with `T` copying each image's DOFs from its
 //!    member's and `s` the tie rows' right-hand side at the images, so the ties' multipliers
 //!    drop out (`C_tie T = 0`) and `K_r = Tᵀ K T` has the pattern of the members with the
-//!    cell's pairs wrapped around ([`LuPattern::mapped`]);
+//!    cell's pairs wrapped around (`LuPattern::mapped`);
 //! 2. `K_r` is singular by the two translations `N` (forces depend on relative positions only:
 //!    `K_r N = 0`, and `Nᵀ K_r = 0` because every interaction's forces sum to zero). One kept
 //!    particle's displacement is pinned instead: `d_r = P x + N c`, with `K_p = Pᵀ K_r P`
