@@ -84,6 +84,14 @@ fn difference(a: &RveResponse, b: &RveResponse) -> f64 {
         .max(d(&a.tangent, &b.tangent))
 }
 
+/// The beam breaking rule of `spec` (none for other cohesions).
+fn rule_of(spec: &RveSpec) -> Option<Breaking> {
+    match spec.cohesion {
+        Cohesion::Beam { breaking, .. } => breaking,
+        Cohesion::Interface { .. } | Cohesion::None => None,
+    }
+}
+
 /// Both realizations of `spec` (seed 7), the linear response cache off so that every response
 /// is a solve.
 fn realizations(spec: &RveSpec) -> (Realization, Realization) {
@@ -135,10 +143,7 @@ fn beam_case(size: u32) -> Case {
         size,
         ..RveSpec::seed_beam()
     };
-    let rule = match spec.cohesion {
-        Cohesion::Beam { breaking, .. } => breaking,
-        Cohesion::Interface { .. } | Cohesion::None => None,
-    };
+    let rule = rule_of(&spec);
     let (sparse, dense) = realizations(&spec);
     let v = Configuration::virgin(&sparse);
     // The smallest of the loads 1, 2, 3, … × H that breaks a twentieth of the bonds and sets
@@ -248,10 +253,7 @@ fn periodic_case(size: u32) -> Case {
         boundary: Boundary::Periodic,
         ..RveSpec::seed_beam()
     };
-    let rule = match spec.cohesion {
-        Cohesion::Beam { breaking, .. } => breaking,
-        Cohesion::Interface { .. } | Cohesion::None => None,
-    };
+    let rule = rule_of(&spec);
     let generic = |s: f64| {
         micropolar_g(
             [[s, 0.3 * s], [0.1 * s, -0.2 * s]],

@@ -207,20 +207,20 @@ fn condensed_tangent_equals_central_differences_periodic_boundary() {
     let d = rel_max(&lin.tangent, &full.tangent, &sc);
     assert!(d < 1e-12, "linear cache vs condensation: {d:e}");
     check(&real, &spec, &g, &v, "periodic, elastic (condensation)");
-    let cfg = damaged(&real, &spec, &generic_g(0.03));
+    check_damaged_periodic(&real, &spec, "periodic, damaged + contact");
+}
+
+/// Breaks bonds of a periodic cell by a generic load, then checks the tangent in compression
+/// with contacts closed; the images follow their members throughout.
+fn check_damaged_periodic(real: &Realization, spec: &RveSpec, what: &str) {
+    let cfg = damaged(real, spec, &generic_g(0.03));
     assert!(
-        cfg.is_periodic(&real, 1e-12),
+        cfg.is_periodic(real, 1e-12),
         "damaged: images follow their members"
     );
-    let (r, _) = eval(&real, &spec, None, &generic_g(-0.01), &cfg);
+    let (r, _) = eval(real, spec, None, &generic_g(-0.01), &cfg);
     assert!(r.contacts > 0, "the compression closes contacts");
-    check(
-        &real,
-        &spec,
-        &generic_g(-0.01),
-        &cfg,
-        "periodic, damaged + contact",
-    );
+    check(real, spec, &generic_g(-0.01), &cfg, what);
 }
 
 /// The same checks on a periodic RVE_11 (121 members, 510 saddle-point rows), whose systems go
@@ -241,20 +241,7 @@ fn condensed_tangent_equals_central_differences_large_periodic_cell() {
     let (_, cfg) = eval(&real, &spec, None, &g, &v);
     assert!(cfg.is_periodic(&real, 1e-14), "images follow their members");
     check(&real, &spec, &g, &v, "periodic RVE_11, elastic (tied)");
-    let cfg = damaged(&real, &spec, &generic_g(0.03));
-    assert!(
-        cfg.is_periodic(&real, 1e-12),
-        "damaged: images follow their members"
-    );
-    let (r, _) = eval(&real, &spec, None, &generic_g(-0.01), &cfg);
-    assert!(r.contacts > 0, "the compression closes contacts");
-    check(
-        &real,
-        &spec,
-        &generic_g(-0.01),
-        &cfg,
-        "periodic RVE_11, damaged + contact (tied)",
-    );
+    check_damaged_periodic(&real, &spec, "periodic RVE_11, damaged + contact (tied)");
 }
 
 fn tnorm(t: &[[f64; 2]; 2]) -> f64 {

@@ -563,37 +563,31 @@ impl Sink for SparseSink<'_> {
     }
 }
 
-/// Adds internal forces into `r` and every element's tangent block into a sparse LU matrix.
-struct LuSink<'a> {
-    r: &'a mut [f64],
-    p: &'a LuPattern,
-    m: &'a mut SparseLu,
+/// A sparse matrix that takes element tangent blocks: the sparse LU's (pattern, values) and
+/// the reduced matrix of ties ([`super::tied`]).
+trait BlockTarget {
+    fn add_block(&mut self, kind: ElementKind, dofs: &[usize; 6], ke: &Matrix6<f64>);
 }
 
-impl Sink for LuSink<'_> {
-    fn element(
-        &mut self,
-        kind: ElementKind,
-        dofs: &[usize; 6],
-        r: &[f64; 6],
-        k: Option<&Matrix6<f64>>,
-    ) {
-        add_forces(self.r, dofs, r);
-        if let Some(ke) = k {
-            self.m.add_element(self.p, kind, ke);
-        }
+impl BlockTarget for (&LuPattern, &mut SparseLu) {
+    fn add_block(&mut self, kind: ElementKind, _: &[usize; 6], ke: &Matrix6<f64>) {
+        self.1.add_element(self.0, kind, ke);
     }
 }
 
-/// Adds internal forces into `r` and tangent blocks into the reduced matrix of ties
-/// ([`super::tied`]).
-struct TiedSink<'a> {
-    r: &'a mut [f64],
-    p: &'a TiedPattern,
-    m: &'a mut TiedLu,
+impl BlockTarget for (&TiedPattern, &mut TiedLu) {
+    fn add_block(&mut self, kind: ElementKind, dofs: &[usize; 6], ke: &Matrix6<f64>) {
+        self.1.add_element(self.0, kind, dofs, ke);
+    }
 }
 
-impl Sink for TiedSink<'_> {
+/// Adds internal forces into `r` and every element's tangent block into the sparse matrix `m`.
+struct BlockSink<'a, T> {
+    r: &'a mut [f64],
+    m: T,
+}
+
+impl<T: BlockTarget> Sink for BlockSink<'_, T> {
     fn element(
         &mut self,
         kind: ElementKind,
@@ -603,7 +597,7 @@ impl Sink for TiedSink<'_> {
     ) {
         add_forces(self.r, dofs, r);
         if let Some(ke) = k {
-            self.m.add_element(self.p, kind, dofs, ke);
+            self.m.add_block(kind, dofs, ke);
         }
     }
 }
@@ -1040,7 +1034,10 @@ fn assemble_system(
                     ws.sparse_lu.as_mut().expect("checked"),
                 );
                 m.a.fill(0.0);
-                record.replay(&mut LuSink { r: &mut ws.r, p, m });
+                record.replay(&mut BlockSink {
+                    r: &mut ws.r,
+                    m: (p, m),
+                });
                 Held::SparseLu
             }
             _ => {
@@ -1068,7 +1065,10 @@ fn assemble_system(
             broken,
             history,
             true,
-            &mut TiedSink { r: &mut ws.r, p, m },
+            &mut BlockSink {
+                r: &mut ws.r,
+                m: (&**p, m),
+            },
         );
         return (st, Held::Tied);
     }
@@ -1497,49 +1497,35 @@ pub fn condense(
         };
         ws.forget_factorization();
         let linear = model.is_piecewise_linear() && contacts == 0;
-        let mut done = false;
-        if target == Held::SparseLu {
-            let p = ws
-                .pattern
-                .as_deref()
-                .and_then(|p| p.lu())
-                .expect("sparse LU");
-            if ws.sparse_lu.as_mut().expect("sparse LU").factor(p) > SINGULAR_PIVOT {
-                ws.set_held(Held::SparseLu, linear, broken);
-                done = true;
-            } else {
-                let elements = std::mem::take(&mut ws.elements);
-                let lu = ws.dense();
-                lu.a.fill(0.0);
-                fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
-                ws.elements = elements;
+        // A sparse factorization that fails its check leaves the matrix to the dense LU.
+        let factored = match target {
+            Held::SparseLu => {
+                let p = ws
+                    .pattern
+                    .as_deref()
+                    .and_then(|p| p.lu())
+                    .expect("sparse LU");
+                Some(ws.sparse_lu.as_mut().expect("sparse LU").factor(p) > SINGULAR_PIVOT)
             }
-        }
-        if target == Held::Tied {
-            let (p, m) = ws.tied.as_mut().expect("tied");
-            if m.factor(p) {
-                ws.set_held(Held::Tied, linear, broken);
-                done = true;
-            } else {
-                let elements = std::mem::take(&mut ws.elements);
-                let lu = ws.dense();
-                lu.a.fill(0.0);
-                fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
-                ws.elements = elements;
+            Held::Tied => {
+                let (p, m) = ws.tied.as_mut().expect("tied");
+                Some(m.factor(p))
             }
-        }
-        if target == Held::Sparse {
-            let p = ws.pattern.as_deref().expect("sparse");
-            if ws.sparse.as_mut().expect("sparse").factor(p) > SINGULAR_PIVOT {
-                ws.set_held(Held::Sparse, linear, broken);
-                done = true;
-            } else {
-                let elements = std::mem::take(&mut ws.elements);
-                let lu = ws.dense();
-                lu.a.fill(0.0);
-                fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
-                ws.elements = elements;
+            Held::Sparse => {
+                let p = ws.pattern.as_deref().expect("sparse");
+                Some(ws.sparse.as_mut().expect("sparse").factor(p) > SINGULAR_PIVOT)
             }
+            Held::Dense | Held::Nothing => None,
+        };
+        let done = factored == Some(true);
+        if done {
+            ws.set_held(target, linear, broken);
+        } else if factored == Some(false) {
+            let elements = std::mem::take(&mut ws.elements);
+            let lu = ws.dense();
+            lu.a.fill(0.0);
+            fill_dense(&mut lu.a.as_mut(), &elements, pres, rhs_k);
+            ws.elements = elements;
         }
         if !done {
             let elements = std::mem::take(&mut ws.elements);
@@ -1843,7 +1829,7 @@ mod tests {
         );
         // The same matrix without the elements of one interior particle: its block is zero,
         // the matrix singular, and the check refuses the factors.
-        struct Without<'a>(LuSink<'a>, usize);
+        struct Without<'a>(BlockSink<'a, (&'a LuPattern, &'a mut SparseLu)>, usize);
         impl Sink for Without<'_> {
             fn element(
                 &mut self,
@@ -1866,19 +1852,17 @@ mod tests {
             &broken,
             &[],
             true,
-            &mut LuSink {
+            &mut BlockSink {
                 r: &mut r,
-                p: lp,
-                m: sp,
+                m: (lp, &mut *sp),
             },
         );
         assert_eq!(sp.factor(lp), 1.0, "the full matrix passes the check");
         sp.a.fill(0.0);
         let lonely = (n / 2) * n + 2;
-        let sink = LuSink {
+        let sink = BlockSink {
             r: &mut r,
-            p: lp,
-            m: sp,
+            m: (lp, &mut *sp),
         };
         m.assemble(&q_lu, &broken, &[], true, &mut Without(sink, lonely));
         assert_eq!(sp.factor(lp), 0.0, "a zero block passed the check");
