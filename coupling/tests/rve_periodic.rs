@@ -457,3 +457,64 @@ fn a_large_periodic_cell_solves_by_the_tied_sparse_lu_like_the_dense_lu() {
         assert!(dr <= 1e-4, "{what}: {dr:e}");
     }
 }
+
+/// The same for an interface-bonded periodic RVE_11 (seed ch. 5; its interfaces across the
+/// cell boundary join a member and an image, so their blocks go through the tie map too):
+/// elastic, and one load step on the softening branch from a committed softened state, the
+/// tied sparse LU equals the dense saddle-point LU to round-off (bound 1e-10).
+#[test]
+fn an_interface_bonded_periodic_cell_solves_by_the_tied_sparse_lu_like_the_dense_lu() {
+    let base = RveSpec::seed_beam();
+    let spec = RveSpec {
+        cohesion: coupling::rve::Cohesion::Interface {
+            params: micro_dem::bond::interface::InterfaceParams::seed_standard(),
+            n_ip: 4,
+        },
+        solver: coupling::rve::SolverSpec {
+            newton: micro_dem::statics::NewtonOptions {
+                tol: 1e-13,
+                ..base.solver.newton
+            },
+            ..base.solver
+        },
+        ..periodic(11, 1.0)
+    };
+    let tied = Realization::build(&spec, 7).unwrap();
+    assert!(tied.tied.is_some(), "the cell takes the tied sparse LU");
+    assert!(!tied.model.interfaces().is_empty());
+    let mut dense = Realization::build(&spec, 7).unwrap();
+    dense.use_dense_lu();
+    let generic = |s: f64| {
+        micropolar_g(
+            [[s, 0.3 * s], [0.1 * s, 0.5 * s]],
+            0.05 * s,
+            [0.1 * s, -0.07 * s],
+        )
+    };
+    let v = Configuration::virgin(&tied);
+    let mut from = v.clone();
+    let mut s = 0.0;
+    while from.interface.iter().all(|st| st.kappa == 0.0) {
+        s += 5e-5;
+        assert!(s < 0.02, "no softening");
+        from = eval(&tied, &spec, None, &generic(s), &from).1;
+    }
+    for (what, c, g) in [
+        ("elastic", &v, generic(2e-5)),
+        ("softening", &from, generic(s + 5e-5)),
+    ] {
+        let (a, ca) = eval(&tied, &spec, None, &g, c);
+        let (b, _) = eval(&dense, &spec, None, &g, c);
+        assert!(!a.regularized && !a.fallback, "{what}");
+        assert!(
+            ca.is_periodic(&tied, 1e-12),
+            "{what}: images follow their members"
+        );
+        let softened = ca.interface.iter().filter(|st| st.kappa > 0.0).count();
+        let d = difference(&a, &b);
+        eprintln!(
+            "interface-bonded periodic RVE_11, {what} ({softened} integration points softened): tied against dense LU Σ and tangent {d:.1e}"
+        );
+        assert!(d <= 1e-10, "{what}: {d:e}");
+    }
+}
