@@ -535,36 +535,26 @@ fn add_forces(r: &mut [f64], dofs: &[usize; 6], re: &[f64; 6]) {
     }
 }
 
-/// Adds internal forces into `r` and the beams' tangent blocks into a sparse matrix; notes
-/// whether a contact tangent came by (which the sparse pattern cannot hold).
-struct SparseSink<'a> {
-    r: &'a mut [f64],
+/// The sparse LDLᵀ of the bond graph as a [`BlockTarget`]: it takes the beams' blocks and
+/// notes whether a contact or interface tangent came by, which its pattern cannot hold (and
+/// which is not symmetric in general): the dense path.
+struct BondTarget<'a> {
     p: &'a SparsePattern,
     m: &'a mut SparseLdlt,
     contact: bool,
 }
 
-impl Sink for SparseSink<'_> {
-    fn element(
-        &mut self,
-        kind: ElementKind,
-        dofs: &[usize; 6],
-        r: &[f64; 6],
-        k: Option<&Matrix6<f64>>,
-    ) {
-        add_forces(self.r, dofs, r);
-        if let Some(ke) = k {
-            match kind {
-                ElementKind::Beam(b) => self.m.add_bond(self.p, b, ke),
-                // Not in the bond-graph pattern (and not symmetric in general): dense path.
-                ElementKind::Contact(_) | ElementKind::Interface(_) => self.contact = true,
-            }
+impl BlockTarget for BondTarget<'_> {
+    fn add_block(&mut self, kind: ElementKind, _: &[usize; 6], ke: &Matrix6<f64>) {
+        match kind {
+            ElementKind::Beam(b) => self.m.add_bond(self.p, b, ke),
+            ElementKind::Contact(_) | ElementKind::Interface(_) => self.contact = true,
         }
     }
 }
 
-/// A sparse matrix that takes element tangent blocks: the sparse LU's (pattern, values) and
-/// the reduced matrix of ties ([`super::tied`]).
+/// A sparse matrix that takes element tangent blocks: the bond graph's LDLᵀ, the sparse LU's
+/// (pattern, values) and the reduced matrix of ties ([`super::tied`]).
 trait BlockTarget {
     fn add_block(&mut self, kind: ElementKind, dofs: &[usize; 6], ke: &Matrix6<f64>);
 }
@@ -999,14 +989,16 @@ fn assemble_system(
         && let (Some(p), Some(m)) = (ws.pattern.as_deref(), ws.sparse.as_mut())
     {
         m.a.fill(0.0);
-        let mut sink = SparseSink {
+        let mut sink = BlockSink {
             r: &mut ws.r,
-            p,
-            m,
-            contact: false,
+            m: BondTarget {
+                p,
+                m,
+                contact: false,
+            },
         };
         let st = model.assemble(q, broken, history, true, &mut sink);
-        debug_assert!(!sink.contact);
+        debug_assert!(!sink.m.contact);
         return (st, Held::Sparse);
     }
     if recorded(model, broken, cons, ws) {
@@ -1020,11 +1012,13 @@ fn assemble_system(
         let held = match (ws.pattern.as_deref(), ws.sparse.as_mut()) {
             (Some(p), Some(m)) if !record.contact => {
                 m.a.fill(0.0);
-                record.replay(&mut SparseSink {
+                record.replay(&mut BlockSink {
                     r: &mut ws.r,
-                    p,
-                    m,
-                    contact: false,
+                    m: BondTarget {
+                        p,
+                        m,
+                        contact: false,
+                    },
                 });
                 Held::Sparse
             }
@@ -1908,14 +1902,16 @@ mod tests {
                     direct.sparse.as_mut().unwrap(),
                 );
                 sp.a.fill(0.0);
-                let mut sink = SparseSink {
+                let mut sink = BlockSink {
                     r: &mut direct.r,
-                    p: &p,
-                    m: sp,
-                    contact: false,
+                    m: BondTarget {
+                        p: &p,
+                        m: sp,
+                        contact: false,
+                    },
                 };
                 let st_d = m.assemble(&q, &broken, &[], true, &mut sink);
-                assert!(!sink.contact);
+                assert!(!sink.m.contact);
                 assert_eq!(st, st_d);
                 let (a, b) = (
                     &ws.sparse.as_ref().unwrap().a,
