@@ -5,6 +5,7 @@
 //! `cargo run --release -p coupling --example fe2_stages -- NX RVE_SIZE THREADS STEPS REPEATS
 //! [SETUP_THREADS [alternate]]`: an NX × 2NX Q4/Q4 mesh with RVE_SIZE RVEs, STEPS event-driven
 //! steps REPEATS times on THREADS rayon threads (with `alternate`: 1 and 2 threads in turn).
+//! `FE2_STAGES_SET` adds scene overrides (whitespace-separated `key=value`).
 use coupling::fe2;
 use coupling::output::with_threads;
 use coupling::scene::fe2::Fe2Scene;
@@ -34,12 +35,17 @@ fn main() {
         threads
     };
     let alternate = a.get(6).is_some_and(|s| s == "alternate");
-    let sets = [
+    let mut sets = vec![
         format!("mesh.nx={nx}"),
         format!("mesh.ny={}", 2 * nx),
         format!("rve.size={size}"),
         "output.vtk=false".into(),
     ];
+    // More `key=value` overrides of the scene, e.g. the second-gradient twin of bench (b):
+    // FE2_STAGES_SET="mesh.element=Q9F5L1 rve.order=gradient".
+    if let Ok(extra) = std::env::var("FE2_STAGES_SET") {
+        sets.extend(extra.split_whitespace().map(String::from));
+    }
     let ov = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
     let src = SceneSource::embedded(DEFAULT_SCENE, ov);
     let loaded = scene::load::<Fe2Scene>(&src, "fe2").unwrap_or_else(|e| {
