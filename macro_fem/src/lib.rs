@@ -18,7 +18,7 @@ pub mod solve;
 
 pub use assembly::Model;
 pub use error::FemError;
-pub use solve::{FillOrdering, Iteration, Solver, SolverOptions, StepReport};
+pub use solve::{FillOrdering, Iteration, STEADY_EXTENSION, Solver, SolverOptions, StepReport};
 pub mod analytic;
 pub mod post;
 pub mod problems;

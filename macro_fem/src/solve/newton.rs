@@ -83,7 +83,13 @@ impl<M: Material> Solver<'_, M> {
         let control = if is_preload { "preload" } else { "newton" };
         let mut rep = StepReport::new(self.reports.len() + 1, lam, fixed, control);
         let mut last_inc = f64::INFINITY;
-        for it in 0..=self.options.max_iterations {
+        let cap = self.options.max_iterations;
+        let hard_cap = if self.steady_extension {
+            super::STEADY_EXTENSION * cap
+        } else {
+            cap
+        };
+        for it in 0..=hard_cap {
             let with_k = self.need_tangent();
             self.assemble_at(&u, with_k)?;
             if with_k {
@@ -125,7 +131,10 @@ impl<M: Material> Solver<'_, M> {
                 rep.iterations = it;
                 return Ok((u, rep));
             }
-            if it == self.options.max_iterations {
+            if it >= cap
+                && !(it < hard_cap
+                    && steady_within(&rep.residuals, self.options.tol_residual, hard_cap - it))
+            {
                 break;
             }
             if rel > 1e8 && it > 2 {
@@ -165,7 +174,7 @@ impl<M: Material> Solver<'_, M> {
             hopeless: false,
             what: format!(
                 "no convergence in {} iterations (last relative residual {:.3e})",
-                self.options.max_iterations,
+                rep.residuals.len() - 1,
                 rep.residuals.last().copied().unwrap_or(f64::NAN)
             ),
             gp: None,
@@ -176,10 +185,18 @@ impl<M: Material> Solver<'_, M> {
     /// committed material history (a staggered history update, e.g. bonds broken in the RVEs
     /// of an FE² run after a step converged), and commits the new state. Not counted as a load
     /// step. A failure leaves the state as it was.
+    ///
+    /// It cannot cut back, so a Newton iteration that converges linearly (near a limit point
+    /// the tangent is nearly singular) may run past `max_iterations` as long as its observed
+    /// rate reaches the tolerance within [`super::STEADY_EXTENSION`] times the cap
+    /// ([`steady_within`]); a run that converges within the cap is unchanged.
     pub fn reequilibrate(&mut self) -> Result<StepReport, FemError> {
         self.factor_valid = false;
         let lam = self.lambda;
-        match self.attempt(lam) {
+        self.steady_extension = true;
+        let attempt = self.attempt(lam);
+        self.steady_extension = false;
+        match attempt {
             Ok((u, rep)) => {
                 self.commit(u, lam);
                 Ok(rep)
@@ -308,4 +325,22 @@ impl<M: Material> Solver<'_, M> {
         }
         Ok(PathEnd::Completed)
     }
+}
+
+/// Whether the relative residuals `r` (one per iteration) converge linearly at a rate that
+/// reaches `tol` within `left` more iterations: each of the last three iterations reduced the
+/// residual to at most 0.9 of the one before, and at the slowest of those three rates the
+/// remaining reduction takes at most `left` iterations.
+pub(crate) fn steady_within(r: &[f64], tol: f64, left: usize) -> bool {
+    let n = r.len();
+    if n < 4 {
+        return false;
+    }
+    let rate = (n - 3..n).map(|k| r[k] / r[k - 1]).fold(0.0f64, f64::max);
+    // `!(rate <= 0.9)` also refuses a NaN.
+    if !(rate > 0.0 && rate <= 0.9) {
+        return false;
+    }
+    let needed = (tol / r[n - 1]).ln() / rate.ln();
+    needed <= left as f64
 }
