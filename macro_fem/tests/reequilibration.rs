@@ -133,7 +133,7 @@ fn an_exact_tangent_reequilibrates_within_the_cap() {
 }
 
 /// A rate of 0.95 (tangent 20 times the true one) would need far more than the extension: the
-/// re-equilibration fails at the cap and says so.
+/// re-equilibration fails at the cap and says so, with the residuals that show the slow rate.
 #[test]
 fn a_slow_reequilibration_still_fails_at_the_cap() {
     let e = reequilibrate(20.0, 10).unwrap_err();
@@ -141,4 +141,17 @@ fn a_slow_reequilibration_still_fails_at_the_cap() {
         e.contains("re-equilibration after a history update: no convergence in 10 iterations"),
         "{e}"
     );
+    // The message shows how it stalled: the last five residuals, each 0.95 of the one before.
+    let tail: Vec<f64> = e
+        .split("the last five: ")
+        .nth(1)
+        .and_then(|t| t.split(')').next())
+        .unwrap_or_else(|| panic!("no residual tail in {e}"))
+        .split(", ")
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(tail.len(), 5, "{e}");
+    for w in tail.windows(2) {
+        assert!((0.93..=0.97).contains(&(w[1] / w[0])), "{e}");
+    }
 }

@@ -173,9 +173,10 @@ impl<M: Material> Solver<'_, M> {
         Err(AttemptFailure {
             hopeless: false,
             what: format!(
-                "no convergence in {} iterations (last relative residual {:.3e})",
+                "no convergence in {} iterations (last relative residual {:.3e}; the last five: {})",
                 rep.residuals.len() - 1,
-                rep.residuals.last().copied().unwrap_or(f64::NAN)
+                rep.residuals.last().copied().unwrap_or(f64::NAN),
+                tail_of(&rep.residuals, 5)
             ),
             gp: None,
         })
@@ -325,6 +326,16 @@ impl<M: Material> Solver<'_, M> {
         }
         Ok(PathEnd::Completed)
     }
+}
+
+/// The last `k` of the residuals `r`, in order, for a failure message: how an iteration
+/// stalled (a floor, a slow linear rate, oscillation) tells its cause.
+pub(crate) fn tail_of(r: &[f64], k: usize) -> String {
+    r[r.len().saturating_sub(k)..]
+        .iter()
+        .map(|v| format!("{v:.2e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Whether the relative residuals `r` (one per iteration) converge linearly at a rate that
