@@ -1,8 +1,8 @@
-//! Re-equilibration after a history update (`Solver::reequilibrate`, the FE² driver's step
-//! after bonds broke): it cannot cut back, so a Newton iteration that converges linearly may
-//! run past `max_iterations` while its observed rate reaches the tolerance within
-//! `STEADY_EXTENSION` times the cap; a slower one still fails at the cap, and a load step
-//! (which can cut back) keeps the plain cap.
+//! Newton attempts that converge linearly (near a limit point the tangent is nearly singular):
+//! a re-equilibration after a history update (`Solver::reequilibrate`, the FE² driver's step
+//! after bonds broke), which cannot cut back, and a load step, whose cut-backs do not leave
+//! the near-singular state, may run past `max_iterations` while the observed rate reaches the
+//! tolerance within `STEADY_EXTENSION` times the cap; a slower one still fails at the cap.
 //!
 //! The material: the micropolar elastic law with a history factor on its stress (the
 //! "history update" halves it in the lower half of the specimen) and a tangent `s` times the
@@ -18,10 +18,12 @@ use macro_fem::material::{
 use macro_fem::{Model, STEADY_EXTENSION, Solver, SolverOptions};
 use meshes::structured;
 
-/// Stress `factor · C ε` with the history `factor`; tangent `s · factor · C`.
+/// Stress `factor · C ε` with the history `factor`; tangent `s · factor · C` at the points
+/// left of x = 0.5 (all points with `everywhere`), the true one elsewhere.
 struct InexactTangent {
     law: LinearMicropolar,
     s: f64,
+    everywhere: bool,
 }
 
 impl Material for InexactTangent {
@@ -47,8 +49,13 @@ impl Material for InexactTangent {
         for v in &mut r.stress[..r.n] {
             *v *= committed;
         }
+        let s = if self.everywhere || gp.x[0] < 0.5 {
+            self.s
+        } else {
+            1.0
+        };
         for v in &mut r.tangent[..r.n * r.n] {
-            *v *= committed * self.s;
+            *v *= committed * s;
         }
         r.energy_density *= committed;
         Ok(r)
@@ -81,6 +88,7 @@ fn reequilibrate(s: f64, cap: usize) -> Result<macro_fem::StepReport, String> {
             d: 0.01,
         }),
         s,
+        everywhere: true,
     };
     let mut solver = Solver::new(&m, &material, SolverOptions::default()).unwrap();
     solver.options.max_iterations = 200;
@@ -154,4 +162,34 @@ fn a_slow_reequilibration_still_fails_at_the_cap() {
     for w in tail.windows(2) {
         assert!((0.93..=0.97).contains(&(w[1] / w[0])), "{e}");
     }
+}
+
+/// A load step converges past the cap at a steady linear rate instead of being cut back (each
+/// cut-back would start the same slow rate again). The tangent is twice the true one in the
+/// left half only, so the predictor is inexact too (a uniformly scaled tangent predicts the
+/// linear response exactly).
+#[test]
+fn a_steadily_converging_load_step_runs_past_the_cap_without_cut_backs() {
+    let m = model();
+    let material = InexactTangent {
+        law: LinearMicropolar::new(MicropolarConstants {
+            lambda: 500.0,
+            mu: 400.0,
+            mu_c: 100.0,
+            d: 0.01,
+        }),
+        s: 2.0,
+        everywhere: false,
+    };
+    let options = SolverOptions {
+        max_iterations: 10,
+        ..Default::default()
+    };
+    let mut solver = Solver::new(&m, &material, options).unwrap();
+    solver.solve_to(1.0, 1, |_, _| {}).unwrap();
+    let rep = solver.reports.last().unwrap();
+    println!("{} iterations, {} cut-backs", rep.iterations, rep.cutbacks);
+    assert_eq!(rep.cutbacks, 0);
+    assert!(rep.iterations > 10 && rep.iterations <= STEADY_EXTENSION * 10);
+    assert!((solver.lambda - 1.0).abs() < 1e-15);
 }

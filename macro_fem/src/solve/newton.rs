@@ -4,6 +4,11 @@
 //! tangent applied to the load increment), sets the prescribed DOFs to λ_{n+1} ū_d and iterates
 //! K_ff δu = −R_f with the consistent tangent until ‖R_f‖ ≤ tol_r · F (F the larger of the
 //! external and internal force norms) and — for nonlinear materials — ‖δu‖ ≤ tol_u ‖Δu‖.
+//! The iteration cap `max_iterations` stretches to [`super::STEADY_EXTENSION`] times itself
+//! only while the iteration converges linearly at a rate that reaches the tolerance within it
+//! ([`steady_within`]: near a limit point, where the tangent is nearly singular, Newton
+//! converges linearly, and neither a cut-back nor a re-equilibration, which cannot cut back,
+//! leaves that state); an attempt that converges within the cap is unchanged.
 //! Divergence (no convergence within the iteration cap, a non-finite residual, a failed
 //! factorization, or a material point that cannot be evaluated) rejects the attempt: the
 //! history is left at the committed state and the increment is halved. After
@@ -83,12 +88,9 @@ impl<M: Material> Solver<'_, M> {
         let control = if is_preload { "preload" } else { "newton" };
         let mut rep = StepReport::new(self.reports.len() + 1, lam, fixed, control);
         let mut last_inc = f64::INFINITY;
+        // Past the cap only while the iteration converges steadily (`steady_within`).
         let cap = self.options.max_iterations;
-        let hard_cap = if self.steady_extension {
-            super::STEADY_EXTENSION * cap
-        } else {
-            cap
-        };
+        let hard_cap = super::STEADY_EXTENSION * cap;
         for it in 0..=hard_cap {
             let with_k = self.need_tangent();
             self.assemble_at(&u, with_k)?;
@@ -131,11 +133,18 @@ impl<M: Material> Solver<'_, M> {
                 rep.iterations = it;
                 return Ok((u, rep));
             }
-            if it >= cap
-                && !(it < hard_cap
-                    && steady_within(&rep.residuals, self.options.tol_residual, hard_cap - it))
-            {
-                break;
+            if it >= cap {
+                // The residual on its way to the tolerance, or (once below it) the increments
+                // on their way to theirs.
+                let left = hard_cap.saturating_sub(it);
+                let steady = if rel > self.options.tol_residual {
+                    steady_within(&rep.residuals, self.options.tol_residual, left)
+                } else {
+                    steady_within(&rep.increments, self.options.tol_increment, left)
+                };
+                if !steady {
+                    break;
+                }
             }
             if rel > 1e8 && it > 2 {
                 return Err(AttemptFailure {
@@ -186,18 +195,10 @@ impl<M: Material> Solver<'_, M> {
     /// committed material history (a staggered history update, e.g. bonds broken in the RVEs
     /// of an FE² run after a step converged), and commits the new state. Not counted as a load
     /// step. A failure leaves the state as it was.
-    ///
-    /// It cannot cut back, so a Newton iteration that converges linearly (near a limit point
-    /// the tangent is nearly singular) may run past `max_iterations` as long as its observed
-    /// rate reaches the tolerance within [`super::STEADY_EXTENSION`] times the cap
-    /// ([`steady_within`]); a run that converges within the cap is unchanged.
     pub fn reequilibrate(&mut self) -> Result<StepReport, FemError> {
         self.factor_valid = false;
         let lam = self.lambda;
-        self.steady_extension = true;
-        let attempt = self.attempt(lam);
-        self.steady_extension = false;
-        match attempt {
+        match self.attempt(lam) {
             Ok((u, rep)) => {
                 self.commit(u, lam);
                 Ok(rep)
@@ -347,11 +348,51 @@ pub(crate) fn steady_within(r: &[f64], tol: f64, left: usize) -> bool {
     if n < 4 {
         return false;
     }
-    let rate = (n - 3..n).map(|k| r[k] / r[k - 1]).fold(0.0f64, f64::max);
-    // `!(rate <= 0.9)` also refuses a NaN.
-    if !(rate > 0.0 && rate <= 0.9) {
+    let rates = (n - 3..n).map(|k| r[k] / r[k - 1]);
+    // Written so that a NaN rate refuses too (`f64::max` would drop it).
+    if !rates.clone().all(|q| q > 0.0 && q <= 0.9) {
         return false;
     }
+    let rate = rates.fold(0.0f64, f64::max);
     let needed = (tol / r[n - 1]).ln() / rate.ln();
     needed <= left as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{steady_within, tail_of};
+
+    fn geometric(r0: f64, rate: f64, n: usize) -> Vec<f64> {
+        (0..n).map(|k| r0 * rate.powi(k as i32)).collect()
+    }
+
+    /// A steady linear rate is extended exactly when it reaches the tolerance in the budget:
+    /// from 1e-4 at the rate 0.5, 1e-9 takes 16.6 more iterations.
+    #[test]
+    fn steady_within_predicts_from_the_slowest_of_the_last_three_rates() {
+        let mut r = geometric(1.0, 0.5, 14);
+        let last = *r.last().unwrap();
+        let needed = (1e-9 / last).ln() / 0.5f64.ln();
+        assert!((needed - (needed.round())).abs() > 1e-6);
+        assert!(steady_within(&r, 1e-9, needed.ceil() as usize));
+        assert!(!steady_within(&r, 1e-9, needed.floor() as usize));
+        // Below the tolerance already: nothing more is needed.
+        assert!(steady_within(&r, 1.0, 0));
+        // One slow rate among the last three decides (0.95 > 0.9).
+        r.push(last * 0.95);
+        assert!(!steady_within(&r, 1e-9, 1000));
+        // Too slow, growing, stalled, NaN, or too short a history: no extension.
+        assert!(!steady_within(&geometric(1.0, 0.95, 10), 1e-9, 10_000));
+        assert!(!steady_within(&geometric(1.0, 1.1, 10), 1e-9, 10_000));
+        assert!(!steady_within(&[1e-6; 10], 1e-9, 10_000));
+        assert!(!steady_within(&[1.0, 0.5, f64::NAN, 0.1], 1e-9, 10_000));
+        assert!(!steady_within(&[1.0, 0.5, 0.25], 1e-9, 10_000));
+    }
+
+    #[test]
+    fn tail_of_lists_the_last_residuals_in_order() {
+        assert_eq!(tail_of(&[1.0, 0.5, 0.25], 2), "5.00e-1, 2.50e-1");
+        assert_eq!(tail_of(&[1.0], 5), "1.00e0");
+        assert_eq!(tail_of(&[], 5), "");
+    }
 }
