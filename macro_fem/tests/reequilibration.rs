@@ -26,6 +26,21 @@ struct InexactTangent {
     everywhere: bool,
 }
 
+impl InexactTangent {
+    fn new(s: f64, everywhere: bool) -> Self {
+        InexactTangent {
+            law: LinearMicropolar::new(MicropolarConstants {
+                lambda: 500.0,
+                mu: 400.0,
+                mu_c: 100.0,
+                d: 0.01,
+            }),
+            s,
+            everywhere,
+        }
+    }
+}
+
 impl Material for InexactTangent {
     type State = f64;
 
@@ -80,16 +95,7 @@ fn model() -> Model {
 /// its error.
 fn reequilibrate(s: f64, cap: usize) -> Result<macro_fem::StepReport, String> {
     let m = model();
-    let material = InexactTangent {
-        law: LinearMicropolar::new(MicropolarConstants {
-            lambda: 500.0,
-            mu: 400.0,
-            mu_c: 100.0,
-            d: 0.01,
-        }),
-        s,
-        everywhere: true,
-    };
+    let material = InexactTangent::new(s, true);
     let mut solver = Solver::new(&m, &material, SolverOptions::default()).unwrap();
     solver.options.max_iterations = 200;
     solver.solve_to(1.0, 1, |_, _| {}).unwrap();
@@ -171,16 +177,7 @@ fn a_slow_reequilibration_still_fails_at_the_cap() {
 #[test]
 fn a_steadily_converging_load_step_runs_past_the_cap_without_cut_backs() {
     let m = model();
-    let material = InexactTangent {
-        law: LinearMicropolar::new(MicropolarConstants {
-            lambda: 500.0,
-            mu: 400.0,
-            mu_c: 100.0,
-            d: 0.01,
-        }),
-        s: 2.0,
-        everywhere: false,
-    };
+    let material = InexactTangent::new(2.0, false);
     let options = SolverOptions {
         max_iterations: 10,
         ..Default::default()
