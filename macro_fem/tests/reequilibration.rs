@@ -190,18 +190,3 @@ fn a_steadily_converging_load_step_runs_past_the_cap_without_cut_backs() {
     assert!(rep.iterations > 10 && rep.iterations <= STEADY_EXTENSION * 10);
     assert!((solver.lambda - 1.0).abs() < 1e-15);
 }
-
-/// A tangent half the true one makes every Newton step overshoot by a factor two: the error
-/// changes sign at constant size, a period-2 cycle that never converges. The backtracking
-/// halves the second step, which lands on the solution (the response is linear), and the
-/// re-equilibration converges in a few assemblies.
-#[test]
-fn a_period_two_cycle_is_broken_by_halving_the_step() {
-    let rep = reequilibrate(0.5, 25).unwrap();
-    println!(
-        "{} iterations, {} backtracks: {:?}",
-        rep.iterations, rep.backtracks, rep.residuals
-    );
-    assert!(rep.backtracks >= 1);
-    assert!(rep.iterations <= 6, "{} iterations", rep.iterations);
-}

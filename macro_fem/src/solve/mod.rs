@@ -91,9 +91,6 @@ pub struct StepReport {
     pub increments: Vec<f64>,
     /// Cut-backs before this step converged.
     pub cutbacks: usize,
-    /// Newton steps halved because they did not reduce the residual (each halving is one
-    /// more assembly, counted in `iterations`).
-    pub backtracks: usize,
     /// How the step was controlled: "newton" (load factor), "preload", "arc-length"
     /// (Crisfield) or "dissipation".
     pub control: &'static str,
@@ -112,7 +109,6 @@ impl StepReport {
             residuals: Vec::new(),
             increments: Vec::new(),
             cutbacks: 0,
-            backtracks: 0,
             control,
             dissipated: None,
         }

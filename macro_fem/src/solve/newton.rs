@@ -91,10 +91,6 @@ impl<M: Material> Solver<'_, M> {
         // Past the cap only while the iteration converges steadily (`steady_within`).
         let cap = self.options.max_iterations;
         let hard_cap = super::STEADY_EXTENSION * cap;
-        // The last Newton step (free DOFs before it, the increment, the residual before it)
-        // and the fraction of it taken now (`backtrack`).
-        let mut last_step: Option<(Vec<f64>, Vec<f64>, f64)> = None;
-        let mut alpha = 1.0;
         for it in 0..=hard_cap {
             let with_k = self.need_tangent();
             self.assemble_at(&u, with_k)?;
@@ -157,25 +153,6 @@ impl<M: Material> Solver<'_, M> {
                     gp: None,
                 });
             }
-            // Backtracking: a Newton step that did not reduce the residual (a period-2 cycle
-            // of a nonsmooth response, an overshoot) is halved, twice at most, before the
-            // next step is taken from wherever the last trial stands. A step that reduces the
-            // residual is taken whole, so an iteration that converges is unchanged; linear
-            // materials, whose steps are exact, never backtrack.
-            if let Some((uf0, du, rel0)) = &last_step
-                && !self.material.is_linear()
-                && rel >= *rel0
-                && alpha > 0.25
-            {
-                alpha *= 0.5;
-                for i in 0..uf.len() {
-                    uf[i] = uf0[i] + alpha * du[i];
-                }
-                rep.backtracks += 1;
-                last_inc = f64::INFINITY;
-                model.expand_with(&uf, lam, fixed, &mut u);
-                continue;
-            }
             self.factorize()?;
             for x in &mut r {
                 *x = -*x;
@@ -190,10 +167,6 @@ impl<M: Material> Solver<'_, M> {
                     gp: None,
                     hopeless: false,
                 });
-            }
-            if !self.material.is_linear() {
-                last_step = Some((uf.clone(), r.clone(), rel));
-                alpha = 1.0;
             }
             let mut dn = 0.0;
             let mut du = 0.0;
