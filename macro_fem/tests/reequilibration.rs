@@ -1,8 +1,8 @@
-//! Newton attempts that converge linearly (near a limit point the tangent is nearly singular):
-//! a re-equilibration after a history update (`Solver::reequilibrate`, the FE² driver's step
-//! after bonds broke), which cannot cut back, and a load step, whose cut-backs do not leave
-//! the near-singular state, may run past `max_iterations` while the observed rate reaches the
-//! tolerance within `STEADY_EXTENSION` times the cap; a slower one still fails at the cap.
+//! Newton attempts that converge linearly (near a limit point the tangent is nearly singular).
+//! A re-equilibration after a history update (`Solver::reequilibrate`, the FE² driver's step
+//! after bonds broke) cannot cut back: it may run past `max_iterations` while the observed rate
+//! reaches the tolerance within `STEADY_EXTENSION` times the cap; a slower one still fails at
+//! the cap. A load step keeps the plain cap and is cut back.
 //!
 //! The material: the micropolar elastic law with a history factor on its stress (the
 //! "history update" halves it in the lower half of the specimen) and a tangent `s` times the
@@ -94,9 +94,18 @@ fn model() -> Model {
 /// mid-height, and re-equilibrates with the cap `cap`: the report of the re-equilibration, or
 /// its error.
 fn reequilibrate(s: f64, cap: usize) -> Result<macro_fem::StepReport, String> {
+    reequilibrate_with(s, cap, SolverOptions::default())
+}
+
+/// [`reequilibrate`] with the tolerances of `options`.
+fn reequilibrate_with(
+    s: f64,
+    cap: usize,
+    options: SolverOptions,
+) -> Result<macro_fem::StepReport, String> {
     let m = model();
     let material = InexactTangent::new(s, true);
-    let mut solver = Solver::new(&m, &material, SolverOptions::default()).unwrap();
+    let mut solver = Solver::new(&m, &material, options).unwrap();
     solver.options.max_iterations = 200;
     solver.solve_to(1.0, 1, |_, _| {}).unwrap();
     let ngp = m.rule.len();
@@ -170,23 +179,63 @@ fn a_slow_reequilibration_still_fails_at_the_cap() {
     }
 }
 
-/// A load step converges past the cap at a steady linear rate instead of being cut back (each
-/// cut-back would start the same slow rate again). The tangent is twice the true one in the
-/// left half only, so the predictor is inexact too (a uniformly scaled tangent predicts the
-/// linear response exactly).
+/// A load step keeps the plain cap: at the rate 0.5 it runs out of iterations and is cut back
+/// (the increments of the FE² event path are another path when cut, which measured better
+/// than iterating on); with a linear response every cut-back starts the same rate again, so
+/// the step fails after its cut-backs. The tangent is twice the true one in the left half only
+/// (a uniformly scaled tangent predicts the linear response exactly).
 #[test]
-fn a_steadily_converging_load_step_runs_past_the_cap_without_cut_backs() {
+fn a_load_step_is_cut_back_rather_than_extended() {
     let m = model();
     let material = InexactTangent::new(2.0, false);
     let options = SolverOptions {
         max_iterations: 10,
+        max_cutbacks: 2,
         ..Default::default()
     };
     let mut solver = Solver::new(&m, &material, options).unwrap();
+    let e = solver.solve_to(1.0, 1, |_, _| {}).unwrap_err().to_string();
+    assert!(
+        e.contains("no convergence in 10 iterations") && e.contains("after 2 cut-backs"),
+        "{e}"
+    );
+    // With room for the rate the same step converges, in more than 10 iterations.
+    let mut solver = Solver::new(
+        &m,
+        &material,
+        SolverOptions {
+            max_iterations: 40,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     solver.solve_to(1.0, 1, |_, _| {}).unwrap();
-    let rep = solver.reports.last().unwrap();
-    println!("{} iterations, {} cut-backs", rep.iterations, rep.cutbacks);
-    assert_eq!(rep.cutbacks, 0);
-    assert!(rep.iterations > 10 && rep.iterations <= STEADY_EXTENSION * 10);
-    assert!((solver.lambda - 1.0).abs() < 1e-15);
+    assert!(solver.reports.last().unwrap().iterations > 10);
+}
+
+/// Below the residual tolerance an attempt is accepted once the increments meet theirs or the
+/// residual is a thousand times below it. With the FE² scenes' residual tolerance (1e-8) and
+/// an increment tolerance out of reach, the rate 0.5 brings the residual below 1e-8 past the
+/// cap of 10, and the steady rate then carries the attempt on to 1e-11 (the increments alone,
+/// needing ~1000 more iterations, would not).
+#[test]
+fn below_the_tolerance_a_steady_residual_is_followed_to_the_thousandth() {
+    let options = SolverOptions {
+        tol_residual: 1e-8,
+        tol_increment: 1e-300,
+        ..Default::default()
+    };
+    let rep = reequilibrate_with(2.0, 10, options).unwrap();
+    let r = &rep.residuals;
+    let below = r.iter().position(|&v| v <= 1e-8).unwrap();
+    println!(
+        "{} iterations: below 1e-8 at iteration {below} ({:.3e}), last {:.3e}",
+        rep.iterations,
+        r[below],
+        r[r.len() - 1]
+    );
+    assert!(below > 10, "below the tolerance within the cap: {below}");
+    assert!(rep.iterations > below + 3, "{} iterations", rep.iterations);
+    assert!(*r.last().unwrap() <= 1e-11);
+    assert!(r[r.len() - 2] > 1e-11);
 }

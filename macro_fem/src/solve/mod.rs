@@ -208,14 +208,16 @@ pub struct Solver<'a, M: Material> {
     /// the singularity checks of [`Solver::new`]: the first [`Solver::assemble_at`] at the
     /// same `u` reuses it instead of repeating it.
     pub(crate) fresh_assembly: bool,
+    /// Let a Newton attempt go past `max_iterations` while it converges steadily (set by
+    /// [`Solver::reequilibrate`], which cannot cut back; [`STEADY_EXTENSION`]).
+    pub(crate) steady_extension: bool,
     /// Called after every residual of a Newton attempt (progress display of long steps).
     pub on_iteration: Option<&'a (dyn Fn(Iteration) + Sync)>,
 }
 
-/// How far past `max_iterations` a steadily converging Newton attempt may go (a multiple of
-/// the cap): near a limit point the tangent is nearly singular and Newton converges only
-/// linearly, and a re-equilibration cannot cut back, while cutting a load step back does not
-/// move it away from the near-singular state.
+/// How far past `max_iterations` a steadily converging re-equilibration may go (a multiple of
+/// the cap; [`Solver::reequilibrate`]): near a limit point the tangent is nearly singular and
+/// Newton converges only linearly, and a re-equilibration cannot cut back.
 pub const STEADY_EXTENSION: usize = 4;
 
 /// One Newton iteration of an attempt at a load step, for [`Solver::on_iteration`].
@@ -393,6 +395,7 @@ impl<'a, M: Material> Solver<'a, M> {
             f_int: vec![0.0; model.dofs.n_dofs],
             energy: 0.0,
             fresh_assembly: false,
+            steady_extension: false,
             on_iteration: None,
         };
         // One assembly at the unloaded state serves both checks (the mode Gram matrix is

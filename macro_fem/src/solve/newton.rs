@@ -4,11 +4,13 @@
 //! tangent applied to the load increment), sets the prescribed DOFs to λ_{n+1} ū_d and iterates
 //! K_ff δu = −R_f with the consistent tangent until ‖R_f‖ ≤ tol_r · F (F the larger of the
 //! external and internal force norms) and — for nonlinear materials — ‖δu‖ ≤ tol_u ‖Δu‖.
-//! The iteration cap `max_iterations` stretches to [`super::STEADY_EXTENSION`] times itself
-//! only while the iteration converges linearly at a rate that reaches the tolerance within it
-//! ([`steady_within`]: near a limit point, where the tangent is nearly singular, Newton
-//! converges linearly, and neither a cut-back nor a re-equilibration, which cannot cut back,
-//! leaves that state); an attempt that converges within the cap is unchanged.
+//! A re-equilibration ([`Solver::reequilibrate`]) cannot cut back: its iteration cap
+//! `max_iterations` stretches to [`super::STEADY_EXTENSION`] times itself while the iteration
+//! converges linearly at a rate that reaches the tolerance within that ([`steady_within`]; near
+//! a limit point the tangent is nearly singular and Newton converges linearly). A load step
+//! keeps the plain cap and is cut back: on the FE² event path a smaller increment is another
+//! path, which measured better than iterating on (session notes of 2026-12-15). An attempt that
+//! converges within the cap is unchanged.
 //! Divergence (no convergence within the iteration cap, a non-finite residual, a failed
 //! factorization, or a material point that cannot be evaluated) rejects the attempt: the
 //! history is left at the committed state and the increment is halved. After
@@ -88,9 +90,13 @@ impl<M: Material> Solver<'_, M> {
         let control = if is_preload { "preload" } else { "newton" };
         let mut rep = StepReport::new(self.reports.len() + 1, lam, fixed, control);
         let mut last_inc = f64::INFINITY;
-        // Past the cap only while the iteration converges steadily (`steady_within`).
+        // A re-equilibration goes past the cap while it converges steadily (`steady_within`).
         let cap = self.options.max_iterations;
-        let hard_cap = super::STEADY_EXTENSION * cap;
+        let hard_cap = if self.steady_extension {
+            super::STEADY_EXTENSION * cap
+        } else {
+            cap
+        };
         for it in 0..=hard_cap {
             let with_k = self.need_tangent();
             self.assemble_at(&u, with_k)?;
@@ -134,13 +140,15 @@ impl<M: Material> Solver<'_, M> {
                 return Ok((u, rep));
             }
             if it >= cap {
-                // The residual on its way to the tolerance, or (once below it) the increments
-                // on their way to theirs.
+                // On the way to the residual tolerance; once below it, on the way to either
+                // acceptance: the increments' tolerance, or a residual a thousand times below.
                 let left = hard_cap.saturating_sub(it);
-                let steady = if rel > self.options.tol_residual {
-                    steady_within(&rep.residuals, self.options.tol_residual, left)
+                let tol = self.options.tol_residual;
+                let steady = if rel > tol {
+                    steady_within(&rep.residuals, tol, left)
                 } else {
-                    steady_within(&rep.increments, self.options.tol_increment, left)
+                    steady_within(&rep.residuals, 1e-3 * tol, left)
+                        || steady_within(&rep.increments, self.options.tol_increment, left)
                 };
                 if !steady {
                     break;
@@ -198,7 +206,10 @@ impl<M: Material> Solver<'_, M> {
     pub fn reequilibrate(&mut self) -> Result<StepReport, FemError> {
         self.factor_valid = false;
         let lam = self.lambda;
-        match self.attempt(lam) {
+        self.steady_extension = true;
+        let attempt = self.attempt(lam);
+        self.steady_extension = false;
+        match attempt {
             Ok((u, rep)) => {
                 self.commit(u, lam);
                 Ok(rep)
