@@ -139,10 +139,13 @@ impl<M: Material> Solver<'_, M> {
                 rep.iterations = it;
                 return Ok((u, rep));
             }
+            if it >= hard_cap {
+                break;
+            }
             if it >= cap {
                 // On the way to the residual tolerance; once below it, on the way to either
                 // acceptance: the increments' tolerance, or a residual a thousand times below.
-                let left = hard_cap.saturating_sub(it);
+                let left = hard_cap - it;
                 let tol = self.options.tol_residual;
                 let steady = if rel > tol {
                     steady_within(&rep.residuals, tol, left)
@@ -378,7 +381,7 @@ mod tests {
     }
 
     /// A steady linear rate is extended exactly when it reaches the tolerance in the budget:
-    /// from 1e-4 at the rate 0.5, 1e-9 takes 16.6 more iterations.
+    /// from 1.2e-4 at the rate 0.5, 1e-9 takes 16.9 more iterations.
     #[test]
     fn steady_within_predicts_from_the_slowest_of_the_last_three_rates() {
         let mut r = geometric(1.0, 0.5, 14);
