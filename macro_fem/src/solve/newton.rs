@@ -9,7 +9,7 @@
 //! converges linearly at a rate that reaches the tolerance within that ([`steady_within`]; near
 //! a limit point the tangent is nearly singular and Newton converges linearly). A load step
 //! keeps the plain cap and is cut back: on the FE² event path a smaller increment is another
-//! path, which measured better than iterating on (session notes of 2026-12-15). An attempt that
+//! path, which measured better than iterating on (README, FE² section). An attempt that
 //! converges within the cap is unchanged.
 //! Divergence (no convergence within the iteration cap, a non-finite residual, a failed
 //! factorization, or a material point that cannot be evaluated) rejects the attempt: the
