@@ -263,12 +263,84 @@ fn stalled_newton_falls_back_to_relaxation() {
             RveFailure::FallbackFailed {
                 newton: StaticsError::NotConverged { iterations: 3, .. },
                 relax: StaticsError::NotConverged { iterations: 10, .. },
+                polish: Some(StaticsError::NotConverged { iterations: 3, .. }),
             }
         ),
         "{err}"
     );
     println!("fallback failing too: {err}");
 }
+
+/// A relaxation cut short (a step budget, or a stall on a plateau) hands its state to Newton,
+/// which then finishes from there: the granular RVE of the test above with Newton capped at
+/// 3 iterations (it needs ~11 from the predictor) and the relaxation capped at a budget where
+/// it has not converged alone (after 100, 200, 400 of the 431 steps it needs, or stalled by
+/// a 16-step window at a residual of 1.2e-4). The response is Newton's (at most its 3
+/// iterations, not relaxation steps), reports the fallback, and equals the uncapped Newton
+/// answer within 1e-10 relative (both solved to the same tolerance, to the same equilibrium;
+/// measured ≤ 1.1e-13).
+#[test]
+fn newton_finishes_a_relaxation_cut_short() {
+    let base = RveSpec {
+        cohesion: Cohesion::None,
+        ..beam_spec(7)
+    };
+    let cut = |(max_steps, stall_steps): (usize, usize)| RelaxOptions {
+        max_steps,
+        stall_steps,
+        ..base.solver.relax
+    };
+    let capped = |budget| RveSpec {
+        solver: SolverSpec {
+            newton: NewtonOptions {
+                max_iterations: 3,
+                ..base.solver.newton
+            },
+            relax: cut(budget),
+            ..base.solver
+        },
+        ..base
+    };
+    let real = Realization::build(&base, 7).unwrap();
+    let v = Configuration::virgin(&real);
+    let g = micropolar_g([[-1e-3, 2e-4], [0.0, -5e-4]], 0.0, [0.0; 2]);
+    let (good, _) = eval(&real, &base, None, &g, &v);
+    let relax_only = relax_spec(&base, base.solver.relax.tol);
+    for budget in BUDGETS {
+        // The relaxation alone does not get there within the budget …
+        let alone = RveSpec {
+            solver: SolverSpec {
+                relax: cut(budget),
+                ..relax_only.solver
+            },
+            ..relax_only
+        };
+        let mut to = v.clone();
+        let err = evaluate(&real, &alone, None, &g, &v, &mut to).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RveFailure::Statics {
+                    source: StaticsError::NotConverged { .. } | StaticsError::Stalled { .. },
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        // … and Newton finishes from where it stopped.
+        let (fb, _) = eval(&real, &capped(budget), None, &g, &v);
+        let d = rel(&fb.sigma, &good.sigma, &T_ROWS);
+        println!(
+            "relaxation cut short by {budget:?} (steps, stall window): {err}; then Newton: {} iterations, difference {d:.2e}",
+            fb.iterations
+        );
+        assert!(fb.fallback && fb.iterations <= 3, "{}", fb.iterations);
+        assert!(d <= 1e-10, "{d:e}");
+    }
+}
+
+/// (step budget, stall window) of the relaxation; it converges in 431 steps uncut.
+const BUDGETS: [(usize, usize); 4] = [(100, 16_384), (200, 16_384), (400, 16_384), (2_000_000, 16)];
 
 /// Newton converges quadratically on a geometrically nonlinear RVE (co-rotational beams,
 /// strain 1e-2): once the relative residual is below 1e-2, each iterate is at most

@@ -851,12 +851,25 @@ pub enum RveFailure {
         solver: &'static str,
         source: StaticsError,
     },
-    /// Newton stalled and the dynamic relaxation it fell back to failed too.
-    #[error("implicit RVE solver (Newton): {newton}; its dynamic-relaxation fallback: {relax}")]
+    /// Newton stalled, the dynamic relaxation it fell back to failed too, and so did Newton
+    /// restarted from where the relaxation stopped (`polish`; `None`: not tried, the
+    /// relaxation ended in a non-finite state or an avalanche).
+    #[error(
+        "implicit RVE solver (Newton): {newton}; its dynamic-relaxation fallback: {relax}{}",
+        polish_note(.polish)
+    )]
     FallbackFailed {
         newton: StaticsError,
         relax: StaticsError,
+        polish: Option<StaticsError>,
     },
+}
+
+fn polish_note(polish: &Option<StaticsError>) -> String {
+    polish
+        .as_ref()
+        .map(|p| format!("; Newton from the relaxed state: {p}"))
+        .unwrap_or_default()
 }
 
 /// One quasi-static solver of the RVE interior (the breaking loop calls it after every event).
@@ -880,6 +893,12 @@ pub trait RveSolver {
 /// event at a time under `rule` (interfaces detach by their law, stepping from the committed
 /// `history`). Returns the last solve's report and whether the fallback was used; appends the
 /// failures to `events`.
+///
+/// The fallback relaxes from the predictor. A relaxation that stalls or runs out of steps has
+/// usually come close to the equilibrium that Newton could not reach from the predictor (the
+/// contact set there differs from the predictor's); Newton is then restarted from where the
+/// relaxation stopped, and only if that fails too does the evaluation fail, with all three
+/// reports.
 #[allow(clippy::too_many_arguments)]
 pub fn equilibrate_breaking(
     real: &Realization,
@@ -941,12 +960,30 @@ pub fn equilibrate_breaking_in(
                         // Restart from the predictor, not from where Newton stalled.
                         q.copy_from_slice(&q0);
                         fallback = true;
-                        relax
-                            .equilibrate(&real.model, q, broken, history, &real.pres, cons, ws)
-                            .map_err(|r| {
-                                relax_error = Some(r);
-                                e
-                            })
+                        match relax.equilibrate(
+                            &real.model,
+                            q,
+                            broken,
+                            history,
+                            &real.pres,
+                            cons,
+                            ws,
+                        ) {
+                            Ok(r) => Ok(r),
+                            Err(
+                                r @ (StaticsError::Stalled { .. }
+                                | StaticsError::NotConverged { .. }),
+                            ) => implicit
+                                .equilibrate(&real.model, q, broken, history, &real.pres, cons, ws)
+                                .map_err(|p| {
+                                    relax_error = Some((r, Some(p)));
+                                    e
+                                }),
+                            Err(r) => {
+                                relax_error = Some((r, None));
+                                Err(e)
+                            }
+                        }
                     }
                     Err(e) => Err(e),
                 }
@@ -954,9 +991,10 @@ pub fn equilibrate_breaking_in(
         },
     )
     .map_err(|source| match relax_error.take() {
-        Some(relax) => RveFailure::FallbackFailed {
+        Some((relax, polish)) => RveFailure::FallbackFailed {
             newton: source,
             relax,
+            polish,
         },
         None => RveFailure::Statics {
             solver: match spec.solver.kind {

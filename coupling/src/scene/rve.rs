@@ -19,7 +19,8 @@
 //! adjust_volume = true            # contact stress adjusted by ∂R₁/∂R₂ (8.37)
 //! solver = "implicit"             # "implicit" (Newton; an intact linear RVE by its cached
 //!                                 # linear response) | "relax" (dynamic relaxation, always)
-//! fallback = true                 # relax when Newton stalls
+//! fallback = true                 # relax when Newton stalls (and Newton again from where a
+//!                                 # relaxation that did not converge stopped)
 //! realization = "shared"          # fe2: "shared" | "per_point" (seeded by the point index)
 //! [rve.beam]
 //! E = 1000.0                      # E_b (kN/cm²)
