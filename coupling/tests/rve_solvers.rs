@@ -164,6 +164,35 @@ fn granular_rve_at_low_confinement() {
     assert!(d <= 1e-6, "{d:e}");
 }
 
+/// The granular RVE_7 (seed 7) under the compression and shear of the fallback tests, where
+/// Newton needs about 11 iterations from the predictor: its spec, realization, virgin state
+/// and kinematics.
+fn granular_compression() -> (RveSpec, Realization, Configuration, [f64; 10]) {
+    let base = RveSpec {
+        cohesion: Cohesion::None,
+        ..beam_spec(7)
+    };
+    let real = Realization::build(&base, 7).unwrap();
+    let v = Configuration::virgin(&real);
+    let g = micropolar_g([[-1e-3, 2e-4], [0.0, -5e-4]], 0.0, [0.0; 2]);
+    (base, real, v, g)
+}
+
+/// `spec` with Newton capped at `newton` iterations and, if given, the relaxation's options.
+fn capped(spec: &RveSpec, newton: usize, relax: Option<RelaxOptions>) -> RveSpec {
+    RveSpec {
+        solver: SolverSpec {
+            newton: NewtonOptions {
+                max_iterations: newton,
+                ..spec.solver.newton
+            },
+            relax: relax.unwrap_or(spec.solver.relax),
+            ..spec.solver
+        },
+        ..*spec
+    }
+}
+
 /// A Newton solve that stalls (here: the granular RVE's contact problem with the iteration
 /// budget cut to 3, where it needs ~11) falls back to dynamic relaxation from the predictor:
 /// the response says so (`fallback`), the material's `fallbacks` counter and the state's
@@ -171,23 +200,8 @@ fn granular_rve_at_low_confinement() {
 /// 1e-6. Without the fallback the evaluation fails with Newton's report (iterations, residual).
 #[test]
 fn stalled_newton_falls_back_to_relaxation() {
-    let base = RveSpec {
-        cohesion: Cohesion::None,
-        ..beam_spec(7)
-    };
-    let stalling = RveSpec {
-        solver: SolverSpec {
-            newton: NewtonOptions {
-                max_iterations: 3,
-                ..base.solver.newton
-            },
-            ..base.solver
-        },
-        ..base
-    };
-    let real = Realization::build(&base, 7).unwrap();
-    let v = Configuration::virgin(&real);
-    let g = micropolar_g([[-1e-3, 2e-4], [0.0, -5e-4]], 0.0, [0.0; 2]);
+    let (base, real, v, g) = granular_compression();
+    let stalling = capped(&base, 3, None);
     let (good, _) = eval(&real, &base, None, &g, &v);
     assert!(!good.fallback && good.iterations > 3);
     let (fb, _) = eval(&real, &stalling, None, &g, &v);
@@ -246,16 +260,14 @@ fn stalled_newton_falls_back_to_relaxation() {
     );
     println!("without fallback: {err}");
     // Fallback allowed but the relaxation cannot finish either: both reports.
-    let hopeless = RveSpec {
-        solver: SolverSpec {
-            relax: RelaxOptions {
-                max_steps: 10,
-                ..stalling.solver.relax
-            },
-            ..stalling.solver
-        },
-        ..stalling
-    };
+    let hopeless = capped(
+        &base,
+        3,
+        Some(RelaxOptions {
+            max_steps: 10,
+            ..base.solver.relax
+        }),
+    );
     let err = evaluate(&real, &hopeless, None, &g, &v, &mut to).unwrap_err();
     assert!(
         matches!(
@@ -281,39 +293,22 @@ fn stalled_newton_falls_back_to_relaxation() {
 /// measured ≤ 1.1e-13).
 #[test]
 fn newton_finishes_a_relaxation_cut_short() {
-    let base = RveSpec {
-        cohesion: Cohesion::None,
-        ..beam_spec(7)
-    };
+    let (base, real, v, g) = granular_compression();
     let cut = |(max_steps, stall_steps): (usize, usize)| RelaxOptions {
         max_steps,
         stall_steps,
         ..base.solver.relax
     };
-    let capped = |budget| RveSpec {
-        solver: SolverSpec {
-            newton: NewtonOptions {
-                max_iterations: 3,
-                ..base.solver.newton
-            },
-            relax: cut(budget),
-            ..base.solver
-        },
-        ..base
-    };
-    let real = Realization::build(&base, 7).unwrap();
-    let v = Configuration::virgin(&real);
-    let g = micropolar_g([[-1e-3, 2e-4], [0.0, -5e-4]], 0.0, [0.0; 2]);
     let (good, _) = eval(&real, &base, None, &g, &v);
-    let relax_only = relax_spec(&base, base.solver.relax.tol);
     for budget in BUDGETS {
         // The relaxation alone does not get there within the budget …
         let alone = RveSpec {
             solver: SolverSpec {
+                kind: SolverKind::Relax,
                 relax: cut(budget),
-                ..relax_only.solver
+                ..base.solver
             },
-            ..relax_only
+            ..base
         };
         let mut to = v.clone();
         let err = evaluate(&real, &alone, None, &g, &v, &mut to).unwrap_err();
@@ -328,7 +323,7 @@ fn newton_finishes_a_relaxation_cut_short() {
             "{err}"
         );
         // … and Newton finishes from where it stopped.
-        let (fb, _) = eval(&real, &capped(budget), None, &g, &v);
+        let (fb, _) = eval(&real, &capped(&base, 3, Some(cut(budget))), None, &g, &v);
         let d = rel(&fb.sigma, &good.sigma, &T_ROWS);
         println!(
             "relaxation cut short by {budget:?} (steps, stall window): {err}; then Newton: {} iterations, difference {d:.2e}",
