@@ -393,11 +393,15 @@ fn a_stalled_rve_newton_falls_back_to_relaxation_and_says_so() {
 }
 
 /// Hard case: a non-cohesive granular RVE (frictionless contacts, no bonds) in an unconfined
-/// specimen. Under uniaxial compression such a material has no strength, its stiffness
-/// vanishes after the first step, and the macro tangent at that converged state is singular:
-/// the run stops at once (no cut-back: each would start from the same singular state) with
-/// exit 3 and a summary naming the cause and the step. With a small confinement the same RVEs
-/// carry load: the run completes its steps with a rising force.
+/// specimen. Under uniaxial compression such a material has no strength: no state of the first
+/// load step converges (the residual oscillates about 0.3–0.6 through every cut-back), and the
+/// run stops with exit 3 and a summary naming the step and the residuals. (Before 2026-12-15
+/// the RVEs saw φ̄ apart from H, and the contacts' dependence on it, which the tangent missed,
+/// let the first step converge; the next predictor then met the singular tangent and the
+/// report said "lost its stiffness" without cut-backs. Evaluated at the macro strain alone,
+/// `RveMaterial::micropolar_input`, the material has that stiffness from the start, and the
+/// report is the plainer one.) With a small confinement the same RVEs carry load: the run
+/// completes its steps with a rising force.
 #[test]
 fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
     let (_scene, file) = default_with_cohesion("granular", "none", "");
@@ -426,12 +430,13 @@ fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
     let why = s["stopped_by"].as_str().unwrap();
     assert!(
         why.starts_with("failure: ")
-            && why.contains("singular")
-            && why.contains("lost its stiffness")
-            && why.contains("no cut-back")
-            && why.contains("load step"),
+            && why.contains("no convergence")
+            && why.contains("the last five")
+            && why.contains("load step 1 from λ = 0.000000e0"),
         "{why}"
     );
+    let steps = s["steps"].as_array().unwrap();
+    assert!(steps.is_empty(), "{} steps converged", steps.len());
     let args = sets("0.01", "5", &one_by_two);
     let args: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     let (code, err, s, _) = run("granular_confined", &args);

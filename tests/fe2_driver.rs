@@ -383,9 +383,11 @@ fn first_damaged_step(su: &Setup) -> (Vec<f64>, usize) {
 /// step (after the first bond failures, a macro increment of 60 %) from the damaged state:
 /// * without contacts (E_p = 0) the damaged RVE is linear again and the condensed tangent
 ///   exact, so the tangent predictor alone lands at round-off (≤ 1e-12 relative, asserted);
-/// * with the scene's contacts the freed particles touch and the contact set changes between
-///   iterations: the rate is linear, not quadratic (observed ≈ 1e-4 … 1e-3 per iteration);
-///   asserted: every iteration above the floor reduces the residual at least 100-fold.
+/// * with the scene's contacts the freed particles touch: the step starts out of balance and
+///   converges quadratically, `r_{k+1} ≤ 0.1 r_k²` while above the floor (measured 2.4e-5 →
+///   1.1e-12 = 1.9e-3 r₀² → 1.6e-15). Before 2026-12-15 the rate was linear, ≈ 1e-4 … 1e-3
+///   per iteration (2.4e-5 → 1.1e-9 → 1.0e-12): the RVEs saw φ̄ apart from H, and the 6 × 6
+///   tangent missed the contacts' dependence on it (`RveMaterial::micropolar_input`).
 #[test]
 fn newton_rate_elastic_and_first_damaged_step() {
     let su = setup(2, SMALL);
@@ -407,10 +409,12 @@ fn newton_rate_elastic_and_first_damaged_step() {
             eprintln!("contacts {contacts}: damaged step residuals {res:?}");
             if contacts {
                 assert!(res[0] > 1e-8, "the step must start out of balance: {res:?}");
-                let above: Vec<f64> = res.iter().copied().take_while(|&r| r > floor).collect();
-                assert!(above.len() >= 2, "{res:?}");
-                for w in above.windows(2) {
-                    assert!(w[1] < 1e-2 * w[0], "slow iteration in {res:?}");
+                assert!(res.len() >= 2, "{res:?}");
+                for w in res.windows(2).take_while(|w| w[0] > floor) {
+                    assert!(
+                        w[1] <= (0.1 * w[0] * w[0]).max(floor),
+                        "not quadratic: {res:?}"
+                    );
                 }
             } else {
                 // The tangent predictor with the damaged RVEs' condensed tangent is the exact

@@ -446,3 +446,99 @@ fn pure_curvature_gives_couple_stress_and_no_symmetric_stress() {
         }
     }
 }
+
+/// The material's 6 × 6 tangent is the derivative of its response in the macro kinematics
+/// (H, φ̄, κ), through `e = (ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2)` (`ε̄12 = H12 + φ̄`,
+/// `ε̄21 = H21 − φ̄`), also where contacts act: a granular RVE_7 under compression, shear,
+/// microrotation and curvature (about 80 contacts), central differences of `RveMaterial::
+/// evaluate` in all seven inputs (step 1e-7 against strains of 1e-3, the RVE solved to 1e-14)
+/// within 1e-6 of the largest entry; and a superposed rigid rotation (`H_skew` and `φ̄` by
+/// θ = 1e-3) leaves the response unchanged (1e-10). Contacts turn their forces with the
+/// polygons' exact rotation, so the RVE's own C₇ has a rigid-rotation direction that is not
+/// null; evaluated with φ̄ as given (as it was before 2026-12-15), the φ̄ column of the
+/// differences was off by about the contact stress (here 1.2e-3 of the largest entry; in the
+/// nearly disintegrated RVEs of an FE² run with stiff contacts, 0.23 where the tangent had
+/// −0.008) and the macro Newton converged linearly.
+#[test]
+fn material_tangent_is_the_derivative_in_the_macro_kinematics_where_contacts_act() {
+    use coupling::rve::material::{Realizations, RveMaterial};
+    use coupling::rve::{Cohesion, SolverSpec};
+    use macro_fem::material::{GaussPointId, Kinematics, Material};
+    use micro_dem::statics::NewtonOptions;
+    let base = RveSpec {
+        cohesion: Cohesion::None,
+        ..beam_spec(7)
+    };
+    let spec = RveSpec {
+        solver: SolverSpec {
+            newton: NewtonOptions {
+                tol: 1e-14,
+                ..base.solver.newton
+            },
+            ..base.solver
+        },
+        ..base
+    };
+    let mat = RveMaterial::new(spec, 7, Realizations::Shared, None).unwrap();
+    let gp = GaussPointId {
+        element: 0,
+        element_id: 1,
+        point: 0,
+        index: 0,
+        x: [0.0, 0.0],
+    };
+    let st0 = mat.initial_state(&gp);
+    // x = (H11, H12, H21, H22, φ̄, κ1, κ2).
+    let x0 = [-1e-3, 2e-4, 1e-4, -5e-4, 3e-4, 1e-3, -5e-4];
+    let respond = |x: &[f64; 7]| {
+        let kin = Kinematics::Micropolar {
+            h: [[x[0], x[1]], [x[2], x[3]]],
+            phi: x[4],
+            kappa: [x[5], x[6]],
+        };
+        let mut st = st0.clone();
+        let r = mat.evaluate(&gp, &kin, &st0, &mut st).unwrap();
+        (r, st.out.contacts)
+    };
+    let (r0, contacts) = respond(&x0);
+    assert!(contacts > 20, "{contacts} contacts");
+    let c = &r0.tangent[..36];
+    let cmax = c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    // ∂e/∂x, rows e, columns x.
+    let mut de = [[0.0; 7]; 6];
+    de[0][0] = 1.0;
+    de[1][3] = 1.0;
+    (de[2][1], de[2][4]) = (1.0, 1.0);
+    (de[3][2], de[3][4]) = (1.0, -1.0);
+    de[4][5] = 1.0;
+    de[5][6] = 1.0;
+    let h = 1e-7;
+    let mut worst: f64 = 0.0;
+    for j in 0..7 {
+        let (mut xp, mut xm) = (x0, x0);
+        xp[j] += h;
+        xm[j] -= h;
+        let (rp, _) = respond(&xp);
+        let (rm, _) = respond(&xm);
+        for i in 0..6 {
+            let fd = (rp.stress[i] - rm.stress[i]) / (2.0 * h);
+            let an: f64 = (0..6).map(|k| c[i * 6 + k] * de[k][j]).sum();
+            worst = worst.max((fd - an).abs() / cmax);
+        }
+    }
+    println!("{contacts} contacts: max |FD − C ∂e/∂x| / max |C| = {worst:.2e}");
+    assert!(worst <= 1e-6, "{worst:e}");
+    let th = 1e-3;
+    let mut xr = x0;
+    xr[1] -= th;
+    xr[2] += th;
+    xr[4] += th;
+    let (rr, _) = respond(&xr);
+    let smax = r0.stress[..6].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let d = (0..6)
+        .map(|i| (rr.stress[i] - r0.stress[i]).abs())
+        .fold(0.0f64, f64::max)
+        / smax;
+    println!("superposed rigid rotation θ = {th}: stress changed by {d:.2e} of its largest entry");
+    assert!(d <= 1e-10, "{d:e}");
+}

@@ -28,7 +28,7 @@ use macro_fem::localization::{Localization, scan};
 use macro_fem::material::{
     Formulation, GaussPointId, Kinematics, MAX_STRAIN, Material, MaterialError, Response,
 };
-use micro_dem::statics::{BondKinematics, Breaking};
+use micro_dem::statics::Breaking;
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -332,22 +332,24 @@ impl RveMaterial {
     /// geometrically linear: its stress and tangent are functions of the strain
     /// `e = (ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2)` with `ε̄12 = H12 + φ̄`, `ε̄21 = H21 − φ̄`
     /// ([`super::tangent`] module docs), and the 6 × 6 tangent is the sub-block of C₇ in the
-    /// columns of `e` at `φ̄ = 0`. Small-displacement beams depend on (H, φ̄) only through `e`,
-    /// so they take the kinematics as given (the particle snapshots then show the macro
-    /// rotation). Co-rotational beams do not: the rigid rotation `H_skew = φ̄` enters them at
-    /// second order, and the 6 × 6 sub-block is no longer the derivative of the response in
-    /// `e`, which slowed the macro Newton to a linear rate (≈ 1e-3 per iteration, the strain
-    /// level). They are therefore evaluated at `g(e)`, i.e. `φ̄ = 0` with `H`'s off-diagonal
-    /// entries replaced by `ε̄12`, `ε̄21`: a function of `e` alone, whose tangent is exact.
+    /// columns of `e` at `φ̄ = 0`. The RVE is therefore evaluated at `g(e)`, i.e. `φ̄ = 0` with
+    /// `H`'s off-diagonal entries replaced by `ε̄12`, `ε̄21` (the RVE in the frame that turns
+    /// with the microrotation): a function of `e` alone, whose 6 × 6 tangent is its exact
+    /// derivative. Small-displacement beams alone would not need it (they see (H, φ̄) only
+    /// through `e`), but two parts of the RVE do not: co-rotational beams, where the rigid
+    /// rotation `H_skew = φ̄` enters at second order, and contacts, whose overlaps are those
+    /// of the polygons turned exactly by their φ about centres moved by the linearized `H X`,
+    /// so that `φ̄` with `H_skew` turns the contact forces with it (a first-order change of
+    /// the order of the contact stress, `C₇ r ≠ 0` for the rigid rotation `r`). Given the
+    /// kinematics as they are, the 6 × 6 tangent missed that dependence and the macro Newton
+    /// converged linearly wherever contacts act (measured on the default scene: 175 load-step
+    /// and 187 re-equilibration iterations, against 109 and 110 at `g(e)`; README, FE²).
     fn micropolar_input(&self, h: [[f64; 2]; 2], phi: f64, kappa: [f64; 2]) -> [f64; 10] {
-        match self.spec.kinematics {
-            BondKinematics::Linear => micropolar_g(h, phi, kappa),
-            BondKinematics::Corotational => micropolar_g(
-                [[h[0][0], h[0][1] + phi], [h[1][0] - phi, h[1][1]]],
-                0.0,
-                kappa,
-            ),
-        }
+        micropolar_g(
+            [[h[0][0], h[0][1] + phi], [h[1][0] - phi, h[1][1]]],
+            0.0,
+            kappa,
+        )
     }
 
     /// Drops the realizations' linear caches ([`super::tangent::linear_cache`]), so that every
