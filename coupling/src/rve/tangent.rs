@@ -6,12 +6,14 @@
 //! rows is scaled like the stress it differentiates.
 //!
 //! # The 6 × 6 in (ε̄, κ)
-//! The micropolar response depends on `(H, φ̄)` only through `ε̄ = H + E φ̄`
-//! (`ε̄12 = H12 + φ̄`, `ε̄21 = H21 − φ̄`): a rigid rotation `H12 = −θ, H21 = θ, φ̄ = θ` is a
-//! null direction of the geometrically linear RVE, so `C₇ r = 0` for
-//! `r = (0, −1, 1, 0, 1, 0, 0)`, and the φ̄ row of Σ is `T12 − T21`. The macro's strain vector
-//! `(ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2)` is `g` with `φ̄ = 0`, so its stress vector and 6 × 6
-//! tangent are the rows and columns [`MICROPOLAR_INDEX`] of Σ and C₇.
+//! With small-displacement beams alone the micropolar response depends on `(H, φ̄)` only
+//! through `ε̄ = H + E φ̄` (`ε̄12 = H12 + φ̄`, `ε̄21 = H21 − φ̄`): a rigid rotation
+//! `H12 = −θ, H21 = θ, φ̄ = θ` is a null direction, `C₇ r = 0` for `r = (0, −1, 1, 0, 1, 0, 0)`,
+//! and the φ̄ row of Σ is `T12 − T21`. Contacts (polygons turned exactly by φ) and
+//! co-rotational beams break that, so the material evaluates every RVE at `g` with `φ̄ = 0`
+//! (`RveMaterial::micropolar_input`): the macro's strain vector `(ε̄11, ε̄22, ε̄12, ε̄21, κ1, κ2)`
+//! is then `g` itself, and its stress vector and 6 × 6 tangent are the rows and columns
+//! [`MICROPOLAR_INDEX`] of Σ and C₇ — the exact derivative.
 //!
 //! # The linear response
 //! An intact RVE with small-displacement beams and no contact is linear: `q = L g` with
