@@ -463,7 +463,7 @@ fn pure_curvature_gives_couple_stress_and_no_symmetric_stress() {
 fn material_tangent_is_the_derivative_in_the_macro_kinematics_where_contacts_act() {
     use coupling::rve::material::{Realizations, RveMaterial};
     use coupling::rve::{Cohesion, SolverSpec};
-    use macro_fem::material::{GaussPointId, Kinematics, Material};
+    use macro_fem::material::{Kinematics, Material};
     use micro_dem::statics::NewtonOptions;
     let base = RveSpec {
         cohesion: Cohesion::None,
@@ -480,13 +480,7 @@ fn material_tangent_is_the_derivative_in_the_macro_kinematics_where_contacts_act
         ..base
     };
     let mat = RveMaterial::new(spec, 7, Realizations::Shared, None).unwrap();
-    let gp = GaussPointId {
-        element: 0,
-        element_id: 1,
-        point: 0,
-        index: 0,
-        x: [0.0, 0.0],
-    };
+    let gp = first_gauss_point();
     let st0 = mat.initial_state(&gp);
     // x = (H11, H12, H21, H22, φ̄, κ1, κ2).
     let x0 = [-1e-3, 2e-4, 1e-4, -5e-4, 3e-4, 1e-3, -5e-4];

@@ -9,7 +9,7 @@ use coupling::rve::tangent::micropolar_g;
 use coupling::rve::{
     Cohesion, Configuration, Realization, RveFailure, RveSpec, SolverKind, SolverSpec, evaluate,
 };
-use macro_fem::material::{GaussPointId, Kinematics, Material};
+use macro_fem::material::{Kinematics, Material};
 use micro_dem::statics::{NewtonOptions, RelaxOptions, StaticsError};
 use rve_common::*;
 use std::sync::atomic::Ordering;
@@ -214,13 +214,7 @@ fn stalled_newton_falls_back_to_relaxation() {
     assert!(d <= 1e-6, "{d:e}");
     // Through the material: the counter and the history value.
     let mat = RveMaterial::new(stalling, 7, Realizations::Shared, None).unwrap();
-    let gp = GaussPointId {
-        element: 0,
-        element_id: 1,
-        point: 0,
-        index: 0,
-        x: [0.0, 0.0],
-    };
+    let gp = first_gauss_point();
     let st0 = mat.initial_state(&gp);
     let mut st1 = st0.clone();
     let kin = Kinematics::Micropolar {

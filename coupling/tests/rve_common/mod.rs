@@ -2,7 +2,19 @@
 #![allow(dead_code)]
 
 use coupling::rve::{Cohesion, Configuration, Realization, RveResponse, RveSpec, evaluate};
+use macro_fem::material::GaussPointId;
 use micro_dem::statics::Breaking;
+
+/// The first Gauss point of a one-element mesh at the origin (material-level tests).
+pub fn first_gauss_point() -> GaussPointId {
+    GaussPointId {
+        element: 0,
+        element_id: 1,
+        point: 0,
+        index: 0,
+        x: [0.0, 0.0],
+    }
+}
 
 /// The seed's beam RVE (`RveSpec::seed_beam`) at size `k`.
 pub fn beam_spec(k: u32) -> RveSpec {
