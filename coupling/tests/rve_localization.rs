@@ -6,18 +6,8 @@
 mod rve_common;
 
 use coupling::rve::material::{BreakingMode, Realizations, RveMaterial};
-use macro_fem::material::{GaussPointId, Kinematics, Material};
+use macro_fem::material::{Kinematics, Material};
 use rve_common::*;
-
-fn gp() -> GaussPointId {
-    GaussPointId {
-        element: 0,
-        element_id: 1,
-        point: 0,
-        index: 0,
-        x: [0.0, 0.0],
-    }
-}
 
 fn material(size: u32) -> RveMaterial {
     let mut m = RveMaterial::new(beam_spec(size), 11, Realizations::Shared, None).unwrap();
@@ -38,7 +28,7 @@ fn uniaxial(deg: f64, s: f64) -> Kinematics {
 #[test]
 fn an_intact_rve_in_its_linear_regime_has_ratio_one() {
     let mat = material(9);
-    let p = gp();
+    let p = first_gauss_point();
     let committed = mat.initial_state(&p);
     let mut trial = committed.clone();
     mat.evaluate(&p, &uniaxial(30.0, 1e-4), &committed, &mut trial)
@@ -51,7 +41,7 @@ fn an_intact_rve_in_its_linear_regime_has_ratio_one() {
 #[test]
 fn a_crack_by_uniaxial_tension_is_critical_across_the_tension() {
     let mat = material(9);
-    let p = gp();
+    let p = first_gauss_point();
     for deg in [0.0, 90.0, 45.0, 135.0] {
         let mut committed = mat.initial_state(&p);
         let mut s = 0.0;
