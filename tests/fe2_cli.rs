@@ -395,13 +395,14 @@ fn a_stalled_rve_newton_falls_back_to_relaxation_and_says_so() {
 /// Hard case: a non-cohesive granular RVE (frictionless contacts, no bonds) in an unconfined
 /// specimen. Under uniaxial compression such a material has no strength: no state of the first
 /// load step converges (the residual oscillates about 0.3–0.6 through every cut-back), and the
-/// run stops with exit 3 and a summary naming the step and the residuals. (Before 2026-12-15
-/// the RVEs saw φ̄ apart from H, and the contacts' dependence on it, which the tangent missed,
-/// let the first step converge; the next predictor then met the singular tangent and the
-/// report said "lost its stiffness" without cut-backs. Evaluated at the macro strain alone,
-/// `RveMaterial::micropolar_input`, the material has that stiffness from the start, and the
-/// report is the plainer one.) With a small confinement the same RVEs carry load: the run
-/// completes its steps with a rising force.
+/// run stops with exit 3 and a summary naming the step, the residuals and why: at the iterate
+/// where Newton stopped every Gauss point's RVE tangent has lost its stiffness in a mode (the
+/// macro solver's diagnosis of a failure that names no point; measured: 8 of 8 points, the
+/// weakest at 5e-15, mostly ε̄12 — frictionless contacts at zero confinement carry no shear).
+/// (Before 2026-12-15 the RVEs saw φ̄ apart from H, and the contacts' dependence on it, which
+/// the tangent missed, let the first step converge, and the next predictor met the singular
+/// tangent.) With a small confinement the same RVEs carry load: the run completes its steps
+/// with a rising force.
 #[test]
 fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
     let (_scene, file) = default_with_cohesion("granular", "none", "");
@@ -432,7 +433,10 @@ fn an_unconfined_granular_rve_loses_its_stiffness_and_says_so() {
         why.starts_with("failure: ")
             && why.contains("no convergence")
             && why.contains("the last five")
-            && why.contains("load step 1 from λ = 0.000000e0"),
+            && why.contains("load step 1 from λ = 0.000000e0")
+            && why.contains(
+                "the material has lost its stiffness in some mode at 8 of 8 Gauss points"
+            ),
         "{why}"
     );
     let steps = s["steps"].as_array().unwrap();

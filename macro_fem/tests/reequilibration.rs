@@ -177,6 +177,12 @@ fn a_slow_reequilibration_still_fails_at_the_cap() {
     for w in tail.windows(2) {
         assert!((0.93..=0.97).contains(&(w[1] / w[0])), "{e}");
     }
+    // The tangent is stiff everywhere (only too stiff): the report says the material kept its
+    // stiffness, so the slow rate is not a lost mode.
+    assert!(
+        e.contains("at the last iterate every material tangent keeps its stiffness"),
+        "{e}"
+    );
 }
 
 /// A load step keeps the plain cap: at the rate 0.5 it runs out of iterations and is cut back
@@ -197,6 +203,10 @@ fn a_load_step_is_cut_back_rather_than_extended() {
     let e = solver.solve_to(1.0, 1, |_, _| {}).unwrap_err().to_string();
     assert!(
         e.contains("no convergence in 10 iterations") && e.contains("after 2 cut-backs"),
+        "{e}"
+    );
+    assert!(
+        e.contains("at the last iterate every material tangent keeps its stiffness"),
         "{e}"
     );
     // With room for the rate the same step converges, in more than 10 iterations.

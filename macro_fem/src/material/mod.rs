@@ -227,6 +227,95 @@ impl Response {
     pub fn c(&self, i: usize, j: usize) -> f64 {
         self.tangent[i * self.n + j]
     }
+
+    /// How close the tangent is to having no stiffness in some mode: the smallest singular
+    /// value of the Jacobi-scaled tangent D^{-1/2} C D^{-1/2} (D the diagonal's magnitudes),
+    /// relative to its largest, and the strain component that dominates that mode. The scaling
+    /// makes the measure free of units, so that strain and curvature (or second-gradient)
+    /// entries compare. Classical and second-gradient laws carry no stiffness against the skew
+    /// part of H (a rigid rotation), so their H block is taken on the symmetric strains
+    /// (H11, H22, H12 + H21); the micropolar ε̄ keeps its skew part, which the Cosserat
+    /// coupling resists. A failure report uses it to say whether the material has lost its
+    /// stiffness where Newton stopped.
+    pub fn weakest_mode(&self, formulation: Formulation) -> WeakestMode {
+        let n = self.n;
+        let names: &[&'static str] = match formulation {
+            Formulation::Classical => &["H11", "H22", "H12+H21"],
+            Formulation::Micropolar => &["ε̄11", "ε̄22", "ε̄12", "ε̄21", "κ1", "κ2"],
+            Formulation::Gradient => &[
+                "H11", "H22", "H12+H21", "G111", "G112", "G122", "G211", "G212", "G222",
+            ],
+        };
+        // P: reduced strain → generalized strain (the shear pair shares γ = H12 + H21).
+        let m = names.len();
+        let p = |row: usize, col: usize| -> f64 {
+            if m == n {
+                return if row == col { 1.0 } else { 0.0 };
+            }
+            match (row, col) {
+                (0, 0) | (1, 1) => 1.0,
+                (2, 2) | (3, 2) => 0.5,
+                (r, c) if r >= 4 && c == r - 1 => 1.0,
+                _ => 0.0,
+            }
+        };
+        if self.tangent[..n * n].iter().any(|x| !x.is_finite()) {
+            return WeakestMode {
+                ratio: f64::NAN,
+                component: names[0],
+            };
+        }
+        let c = nalgebra::DMatrix::from_fn(n, n, |i, j| self.c(i, j));
+        let pm = nalgebra::DMatrix::from_fn(n, m, p);
+        let red = pm.transpose() * c * &pm;
+        let dmax = (0..m).map(|i| red[(i, i)].abs()).fold(0.0f64, f64::max);
+        if !(dmax > 0.0 && dmax.is_finite()) {
+            return WeakestMode {
+                ratio: if dmax == 0.0 { 0.0 } else { f64::NAN },
+                component: names[0],
+            };
+        }
+        let d: Vec<f64> = (0..m)
+            .map(|i| red[(i, i)].abs().max(1e-12 * dmax).sqrt())
+            .collect();
+        let scaled = nalgebra::DMatrix::from_fn(m, m, |i, j| red[(i, j)] / (d[i] * d[j]));
+        let svd = scaled.svd(false, true);
+        let s = &svd.singular_values;
+        let (k, smin) =
+            s.iter().enumerate().fold(
+                (0, f64::INFINITY),
+                |a, (i, &v)| if v < a.1 { (i, v) } else { a },
+            );
+        let smax = s.iter().copied().fold(0.0f64, f64::max);
+        let component = svd
+            .v_t
+            .as_ref()
+            .map(|vt| {
+                let row = vt.row(k);
+                let mut best = 0;
+                for j in 1..m {
+                    if row[j].abs() > row[best].abs() {
+                        best = j;
+                    }
+                }
+                names[best]
+            })
+            .unwrap_or(names[0]);
+        WeakestMode {
+            ratio: smin / smax,
+            component,
+        }
+    }
+}
+
+/// The weakest mode of a tangent ([`Response::weakest_mode`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WeakestMode {
+    /// Smallest over largest singular value of the Jacobi-scaled tangent, in [0, 1] (NaN for
+    /// a non-finite tangent): 0 when the material has no stiffness in some mode.
+    pub ratio: f64,
+    /// The (reduced) strain component with the largest share in that mode.
+    pub component: &'static str,
 }
 
 /// A material point that cannot be evaluated (an RVE that cannot equilibrate, a
@@ -317,4 +406,85 @@ pub trait Material: Send + Sync {
 
     /// Values of the history scalars, in the order of [`Self::history_names`].
     fn history_values(&self, _state: &Self::State, _out: &mut Vec<f64>) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GP: GaussPointId = GaussPointId {
+        element: 0,
+        element_id: 1,
+        point: 0,
+        index: 0,
+        x: [0.0; 2],
+    };
+
+    fn response_of<M: Material<State = ()>>(m: &M, kin: Kinematics) -> Response {
+        m.evaluate(&GP, &kin, &(), &mut ()).unwrap()
+    }
+
+    /// Plane-strain isotropic elasticity on (H11, H22, H12 + H21): the scaled tangent
+    /// [[1, a, 0], [a, 1, 0], [0, 0, 1]] with a = ν/(1 − ν) has the singular values 1 ± a and 1,
+    /// so the ratio is (1 − a)/(1 + a) = 1 − 2ν, in the volumetric mode (H11 and H22 alike); the
+    /// rotation, which no classical law resists, is not a lost mode.
+    #[test]
+    fn weakest_mode_of_isotropic_elasticity_is_one_minus_two_nu() {
+        for nu in [0.0, 0.3, 0.45] {
+            let r = response_of(
+                &LinearElastic::new(30.0, nu),
+                Kinematics::Classical { h: [[0.0; 2]; 2] },
+            );
+            let w = r.weakest_mode(Formulation::Classical);
+            assert!(
+                (w.ratio - (1.0 - 2.0 * nu)).abs() < 1e-12,
+                "ν = {nu}: {w:?}"
+            );
+            if nu > 0.0 {
+                assert!(w.component == "H11" || w.component == "H22", "{w:?}");
+            }
+        }
+    }
+
+    /// Micropolar: the Cosserat coupling μ_c resists the skew part of ε̄, the couple modulus the
+    /// curvature; either one at zero is a mode without stiffness, named by its component. The
+    /// second-gradient law is not flagged for the rotation either.
+    #[test]
+    fn weakest_mode_finds_the_missing_micropolar_modulus_and_skips_rigid_rotation() {
+        let kin = Kinematics::Micropolar {
+            h: [[0.0; 2]; 2],
+            phi: 0.0,
+            kappa: [0.0; 2],
+        };
+        let sound = MicropolarConstants::from_engineering(2.6, 0.3, 0.5, 0.1);
+        let w =
+            response_of(&LinearMicropolar::new(sound), kin).weakest_mode(Formulation::Micropolar);
+        assert!(w.ratio > 0.05 && w.ratio < 1.0, "{w:?}");
+        let no_coupling = MicropolarConstants::from_engineering(2.6, 0.3, 0.0, 0.1);
+        let w = response_of(&LinearMicropolar::new(no_coupling), kin)
+            .weakest_mode(Formulation::Micropolar);
+        assert!(w.ratio < 1e-12, "{w:?}");
+        assert!(w.component == "ε̄12" || w.component == "ε̄21", "{w:?}");
+        let no_bending = MicropolarConstants::from_engineering(2.6, 0.3, 0.5, 0.0);
+        let w = response_of(&LinearMicropolar::new(no_bending), kin)
+            .weakest_mode(Formulation::Micropolar);
+        assert!(w.ratio < 1e-12, "{w:?}");
+        assert!(w.component.starts_with('κ'), "{w:?}");
+        let g = GradientElastic::new(GradientConstants::from_engineering(30.0, 0.3, 0.2));
+        let kin = Kinematics::Gradient {
+            h: [[0.0; 2]; 2],
+            g: [[[0.0; 2]; 2]; 2],
+        };
+        let w = response_of(&g, kin).weakest_mode(Formulation::Gradient);
+        assert!(w.ratio > 1e-3 && w.ratio < 1.0, "{w:?}");
+    }
+
+    /// A zero or non-finite tangent: ratio 0 or NaN, never a panic.
+    #[test]
+    fn weakest_mode_of_a_zero_or_non_finite_tangent() {
+        let mut r = Response::zero(6);
+        assert_eq!(r.weakest_mode(Formulation::Micropolar).ratio, 0.0);
+        r.tangent[0] = f64::NAN;
+        assert!(r.weakest_mode(Formulation::Micropolar).ratio.is_nan());
+    }
 }

@@ -213,7 +213,16 @@ pub struct Solver<'a, M: Material> {
     pub(crate) steady_extension: bool,
     /// Called after every residual of a Newton attempt (progress display of long steps).
     pub on_iteration: Option<&'a (dyn Fn(Iteration) + Sync)>,
+    /// The iterate at which the last Newton attempt stopped without converging (for
+    /// [`Solver::with_tangent_diagnosis`]); `None` after a success or a material failure.
+    pub(crate) failed_iterate: Option<Vec<f64>>,
 }
+
+/// Below this ratio of [`crate::material::Response::weakest_mode`] a failure report says the
+/// material tangent has (almost) no stiffness in a mode: a dozen digits above round-off, far
+/// below any sound law (a plane-strain isotropic law gives 1 − 2ν, 0.4 at ν = 0.3; only one within
+/// 1e-6 of incompressibility reads as one that has lost a mode).
+pub const LOST_STIFFNESS_RATIO: f64 = 1e-6;
 
 /// How far past `max_iterations` a steadily converging re-equilibration may go (a multiple of
 /// the cap; [`Solver::reequilibrate`]): near a limit point the tangent is nearly singular and
@@ -396,6 +405,7 @@ impl<'a, M: Material> Solver<'a, M> {
             energy: 0.0,
             fresh_assembly: false,
             steady_extension: false,
+            failed_iterate: None,
             on_iteration: None,
         };
         // One assembly at the unloaded state serves both checks (the mode Gram matrix is
@@ -711,6 +721,15 @@ impl<'a, M: Material> Solver<'a, M> {
     /// of the history vectors).
     fn for_each_point(
         &self,
+        f: impl FnMut(&GaussPointId, &crate::element::PointData, &Kinematics),
+    ) {
+        self.for_each_point_at(&self.u, f);
+    }
+
+    /// [`Self::for_each_point`] with the kinematics at the DOF vector `u` instead.
+    fn for_each_point_at(
+        &self,
+        u: &[f64],
         mut f: impl FnMut(&GaussPointId, &crate::element::PointData, &Kinematics),
     ) {
         let m = self.model;
@@ -721,7 +740,7 @@ impl<'a, M: Material> Solver<'a, M> {
             let scale = crate::element::size_scale(&xs);
             let bbar = assembly::bbar_operator(m, k, &xs);
             for (o, &d) in ue.iter_mut().zip(&e.dofs) {
-                *o = self.u[d];
+                *o = u[d];
             }
             for q in 0..ngp {
                 let Ok(pd) =
@@ -740,6 +759,84 @@ impl<'a, M: Material> Solver<'a, M> {
                 f(&gp, &pd, &kin);
             }
         }
+    }
+
+    /// Adds to a failed attempt that names no Gauss point whether the material has lost its
+    /// stiffness where Newton stopped: every point is evaluated at that iterate (from the
+    /// committed history, in parallel, without touching the solver's state) and the report
+    /// gives the weakest tangent ([`crate::material::Response::weakest_mode`]), where it is,
+    /// and how many points fall below [`LOST_STIFFNESS_RATIO`]. A singular global tangent
+    /// whose points are all regular points to the structure (a mechanism, a free mode) instead.
+    pub(crate) fn with_tangent_diagnosis(&mut self, mut f: AttemptFailure) -> AttemptFailure {
+        let Some(u) = self.failed_iterate.take() else {
+            return f;
+        };
+        if f.gp.is_some() || u.iter().any(|x| !x.is_finite()) {
+            return f;
+        }
+        let mut points = Vec::with_capacity(self.model.n_gauss());
+        self.for_each_point_at(&u, |gp, _, kin| points.push((*gp, *kin)));
+        let formulation = self.material.formulation();
+        let modes: Vec<_> = {
+            use rayon::prelude::*;
+            points
+                .par_iter()
+                .map(|(gp, kin)| {
+                    let mut trial = self.committed[gp.index].clone();
+                    self.material
+                        .evaluate(gp, kin, &self.committed[gp.index], &mut trial)
+                        .ok()
+                        .map(|r| r.weakest_mode(formulation))
+                })
+                .collect()
+        };
+        let failed = modes.iter().filter(|m| m.is_none()).count();
+        // The first weakest point in element order, so that the report is the same on any
+        // thread count; NaN (a non-finite tangent) counts as weakest.
+        let key = |r: f64| if r.is_nan() { -1.0 } else { r };
+        let mut weakest: Option<(usize, crate::material::WeakestMode)> = None;
+        let mut lost = 0;
+        for (i, m) in modes.iter().enumerate() {
+            let Some(m) = m else { continue };
+            if m.ratio.is_nan() || m.ratio <= LOST_STIFFNESS_RATIO {
+                lost += 1;
+            }
+            if weakest.is_none_or(|(_, w)| key(m.ratio) < key(w.ratio)) {
+                weakest = Some((i, *m));
+            }
+        }
+        let Some((i, w)) = weakest else {
+            f.what += &format!(
+                "; at the last iterate none of the {} Gauss points could be evaluated",
+                points.len()
+            );
+            return f;
+        };
+        let g = points[i].0;
+        let at = format!(
+            "element {} Gauss point {} at ({:.4e}, {:.4e}): {:.1e} (mostly {})",
+            g.element_id, g.point, g.x[0], g.x[1], w.ratio, w.component
+        );
+        f.what += &if lost > 0 {
+            format!(
+                "; at the last iterate the material has lost its stiffness in some mode at {} of \
+                 {} Gauss points (scaled tangent's smallest/largest singular value below {:.0e}; \
+                 the weakest: {})",
+                lost,
+                points.len(),
+                LOST_STIFFNESS_RATIO,
+                at
+            )
+        } else {
+            format!(
+                "; at the last iterate every material tangent keeps its stiffness (the weakest, \
+                 scaled tangent's smallest/largest singular value: {at})"
+            )
+        };
+        if failed > 0 {
+            f.what += &format!(" ({failed} points could not be evaluated there)");
+        }
+        f
     }
 
     /// Per-Gauss-point output at the converged state: positions, stress T (4), couple stress

@@ -44,6 +44,7 @@ impl<M: Material> Solver<'_, M> {
         fixed: f64,
     ) -> Result<(Vec<f64>, StepReport), AttemptFailure> {
         let model = self.model;
+        self.failed_iterate = None;
         let mut u = self.u.clone();
         let mut uf = self.free_part(&u);
         let uf0 = uf.clone();
@@ -62,7 +63,10 @@ impl<M: Material> Solver<'_, M> {
                 self.factor_valid = false;
             }
             self.residual(self.lambda, &mut r);
-            self.factorize()?;
+            if let Err(f) = self.factorize() {
+                self.failed_iterate = Some(u0);
+                return Err(f);
+            }
             let dl = lam - self.lambda;
             for (d, f) in model.free.iter().enumerate() {
                 if let Some(i) = f {
@@ -71,6 +75,7 @@ impl<M: Material> Solver<'_, M> {
             }
             self.lin.solve_in_place(&mut r);
             if let Some(i) = r.iter().position(|x| !x.is_finite()) {
+                self.failed_iterate = Some(self.u.clone());
                 return Err(AttemptFailure {
                     what: format!(
                         "the tangent of the converged state is singular: the predictor's solve \
@@ -158,18 +163,23 @@ impl<M: Material> Solver<'_, M> {
                 }
             }
             if rel > 1e8 && it > 2 {
+                self.failed_iterate = Some(u);
                 return Err(AttemptFailure {
                     hopeless: false,
                     what: format!("residual diverged to {rel:.3e}"),
                     gp: None,
                 });
             }
-            self.factorize()?;
+            if let Err(f) = self.factorize() {
+                self.failed_iterate = Some(u);
+                return Err(f);
+            }
             for x in &mut r {
                 *x = -*x;
             }
             self.lin.solve_in_place(&mut r);
             if let Some(i) = r.iter().position(|x| !x.is_finite()) {
+                self.failed_iterate = Some(u);
                 return Err(AttemptFailure {
                     what: format!(
                         "singular tangent: Newton iteration {it}'s solve gave a non-finite \
@@ -190,6 +200,7 @@ impl<M: Material> Solver<'_, M> {
             rep.increments.push(last_inc);
             model.expand_with(&uf, lam, fixed, &mut u);
         }
+        self.failed_iterate = Some(u);
         Err(AttemptFailure {
             hopeless: false,
             what: format!(
@@ -217,17 +228,14 @@ impl<M: Material> Solver<'_, M> {
                 self.commit(u, lam);
                 Ok(rep)
             }
-            Err(f) => Err(FemError::Numerical {
-                what: format!("re-equilibration after a history update: {}", f.what),
-                location: match f.gp {
-                    Some(g) => format!(
-                        "element {} Gauss point {} at ({:.4e}, {:.4e})",
-                        g.element_id, g.point, g.x[0], g.x[1]
-                    ),
-                    None => "global system".into(),
-                },
-                when: format!("after load step {} at λ = {:.6e}", self.reports.len(), lam),
-            }),
+            Err(f) => {
+                let f = self.with_tangent_diagnosis(f);
+                Err(FemError::Numerical {
+                    what: format!("re-equilibration after a history update: {}", f.what),
+                    location: f.location(),
+                    when: format!("after load step {} at λ = {:.6e}", self.reports.len(), lam),
+                })
+            }
         }
     }
 
@@ -274,6 +282,7 @@ impl<M: Material> Solver<'_, M> {
                     self.factor_valid = false;
                     cut += 1;
                     if cut > self.options.max_cutbacks || f.hopeless {
+                        let f = self.with_tangent_diagnosis(f);
                         return Err(f.into_error(
                             cut,
                             format!(
@@ -325,6 +334,7 @@ impl<M: Material> Solver<'_, M> {
                     self.factor_valid = false;
                     cut += 1;
                     if cut > self.options.max_cutbacks || f.hopeless {
+                        let f = self.with_tangent_diagnosis(f);
                         return Err(f.into_error(
                             cut,
                             format!(

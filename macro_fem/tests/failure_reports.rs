@@ -1,0 +1,134 @@
+//! What a Newton failure that names no Gauss point says about the material
+//! (`Solver::with_tangent_diagnosis`): every point is evaluated at the iterate where Newton
+//! stopped, and the report names the weakest tangent (`Response::weakest_mode`) and how many
+//! points have lost their stiffness in some mode. The load-step and re-equilibration reports of
+//! a tangent that is only inexact, and keeps its stiffness, are checked in `reequilibration.rs`.
+
+use macro_fem::bc::{BoundaryConditions, Component, Load};
+use macro_fem::element::ElementType;
+use macro_fem::material::{
+    Formulation, GaussPointId, Kinematics, LinearMicropolar, Material, MaterialError,
+    MicropolarConstants, Response,
+};
+use macro_fem::{Model, Solver, SolverOptions};
+use meshes::structured;
+
+/// A micropolar law that saturates: s = C e · min(1, e_y / ‖e‖_C) with ‖e‖_C = √(eᵀ C e).
+/// Beyond e_y its tangent (e_y/‖e‖_C)(C − C e (C e)ᵀ/‖e‖²_C) has no stiffness along e, and
+/// the stress it can carry is bounded, so a traction above that bound has no equilibrium.
+struct Saturating {
+    law: LinearMicropolar,
+    e_y: f64,
+}
+
+impl Material for Saturating {
+    type State = ();
+
+    fn formulation(&self) -> Formulation {
+        Formulation::Micropolar
+    }
+
+    fn initial_state(&self, _gp: &GaussPointId) {}
+
+    fn evaluate(
+        &self,
+        gp: &GaussPointId,
+        kin: &Kinematics,
+        _committed: &(),
+        _trial: &mut (),
+    ) -> Result<Response, MaterialError> {
+        let mut r = self.law.evaluate(gp, kin, &(), &mut ())?;
+        let n = r.n;
+        let mut e = [0.0; macro_fem::material::MAX_STRAIN];
+        kin.strain(&mut e);
+        let ce: Vec<f64> = (0..n).map(|i| r.stress[i]).collect();
+        let norm = (0..n).map(|i| e[i] * ce[i]).sum::<f64>().sqrt();
+        if norm > self.e_y {
+            let g = self.e_y / norm;
+            for i in 0..n {
+                r.stress[i] = g * ce[i];
+                for j in 0..n {
+                    let c = r.tangent[i * n + j];
+                    r.tangent[i * n + j] = g * (c - ce[i] * ce[j] / (norm * norm));
+                }
+            }
+            r.energy_density = self.e_y * (norm - 0.5 * self.e_y);
+        }
+        Ok(r)
+    }
+}
+
+/// A column (1 × 2, 2 × 4 elements) under a top traction ten times what the saturated law can
+/// carry: the step is cut back towards the limit load and fails there, and the report says
+/// that the material has lost its stiffness — at every point evaluated, the weakest with a
+/// ratio at round-off, in the axial strain ε̄22 — the same on one and two threads.
+#[test]
+fn a_failure_beyond_the_limit_load_reports_the_points_without_stiffness() {
+    let et = ElementType::parse("Q4/Q4").unwrap();
+    let mesh =
+        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
+    let mut bc = BoundaryConditions::default();
+    bc.fix("bottom", Component::Ux, 0.0)
+        .fix("bottom", Component::Uy, 0.0)
+        .fix("bottom", Component::Phi, 0.0);
+    let law = LinearMicropolar::new(MicropolarConstants {
+        lambda: 500.0,
+        mu: 400.0,
+        mu_c: 100.0,
+        d: 0.01,
+    });
+    // ‖e‖_C = e_y in uniaxial strain ε̄22 = ε carries T22 = √(λ + 2μ) e_y: 13 at e_y = 0.3.
+    let e_y = 0.3;
+    let limit = (500.0f64 + 800.0).sqrt() * e_y;
+    bc.loads.push(Load::Traction {
+        group: "top".into(),
+        t: [0.0, -10.0 * limit],
+    });
+    let m = Model::new(mesh, et, Formulation::Micropolar, &bc).unwrap();
+    let material = Saturating { law, e_y };
+    let mut reports = Vec::new();
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let e = pool.install(|| {
+            let options = SolverOptions {
+                max_cutbacks: 6,
+                ..Default::default()
+            };
+            let mut solver = Solver::new(&m, &material, options).unwrap();
+            let e = solver.solve_to(1.0, 1, |_, _| {}).unwrap_err().to_string();
+            // The failure is near the limit load, which the cut-backs approach from below.
+            assert!(solver.lambda > 0.0 && solver.lambda < 0.1 + 1e-12, "{e}");
+            e
+        });
+        reports.push(e);
+    }
+    let e = &reports[0];
+    println!("{e}");
+    let n_points = 2 * 4 * 4;
+    let lost: usize = e
+        .split("lost its stiffness in some mode at ")
+        .nth(1)
+        .and_then(|t| t.split(" of ").next())
+        .unwrap_or_else(|| panic!("no lost-stiffness report in {e}"))
+        .parse()
+        .unwrap();
+    assert!(e.contains(&format!("of {n_points} Gauss points")), "{e}");
+    assert!(lost >= 1 && lost <= n_points, "{e}");
+    let ratio: f64 = e
+        .split("the weakest: element ")
+        .nth(1)
+        .and_then(|t| t.split("): ").nth(1))
+        .and_then(|t| t.split(' ').next())
+        .unwrap_or_else(|| panic!("no weakest point in {e}"))
+        .parse()
+        .unwrap();
+    assert!(ratio < 1e-12, "{e}");
+    assert!(e.contains("(mostly ε̄22)"), "{e}");
+    assert_eq!(
+        reports[0], reports[1],
+        "the report depends on the thread count"
+    );
+}
