@@ -132,3 +132,116 @@ fn a_failure_beyond_the_limit_load_reports_the_points_without_stiffness() {
         "the report depends on the thread count"
     );
 }
+
+/// The micropolar law with a stress jump at one Gauss point: T22 gains −j once ε̄22 < e_c
+/// (`Some(e_c)`; `None`: never, `Some(+∞)`: always). A discontinuous response such as an RVE
+/// that jumps to another equilibrium.
+struct Jump {
+    law: LinearMicropolar,
+    point: usize,
+    e_c: Option<f64>,
+    j: f64,
+    /// The point's ε̄22 at its last evaluation.
+    seen: std::sync::Mutex<f64>,
+}
+
+impl Material for Jump {
+    type State = ();
+
+    fn formulation(&self) -> Formulation {
+        Formulation::Micropolar
+    }
+
+    fn initial_state(&self, _gp: &GaussPointId) {}
+
+    fn evaluate(
+        &self,
+        gp: &GaussPointId,
+        kin: &Kinematics,
+        _committed: &(),
+        _trial: &mut (),
+    ) -> Result<Response, MaterialError> {
+        let mut r = self.law.evaluate(gp, kin, &(), &mut ())?;
+        let mut e = [0.0; macro_fem::material::MAX_STRAIN];
+        kin.strain(&mut e);
+        if gp.index == self.point {
+            *self.seen.lock().unwrap() = e[1];
+            if self.e_c.is_some_and(|c| e[1] < c) {
+                r.stress[1] -= self.j;
+            }
+        }
+        Ok(r)
+    }
+}
+
+/// Newton on a response with a jump at one point, placed between the equilibria of its two
+/// branches (without the jump the point's ε̄22 is below e_c, with it above): no state is in
+/// equilibrium, each Newton step lands on the other branch's equilibrium, and the residual
+/// alternates with period two. The report names that point as holding all the departure from
+/// the linearization (1 point of 32 holding 90 %), and the tangents as sound.
+#[test]
+fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps() {
+    let et = ElementType::parse("Q4/Q4").unwrap();
+    let mesh =
+        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
+    let mut bc = BoundaryConditions::default();
+    bc.fix("bottom", Component::Ux, 0.0)
+        .fix("bottom", Component::Uy, 0.0)
+        .fix("bottom", Component::Phi, 0.0)
+        .fix("top", Component::Uy, -0.01);
+    let m = Model::new(mesh, et, Formulation::Micropolar, &bc).unwrap();
+    let law = LinearMicropolar::new(MicropolarConstants {
+        lambda: 500.0,
+        mu: 400.0,
+        mu_c: 100.0,
+        d: 0.01,
+    });
+    // Element 3 (second row from the bottom, right), its first point.
+    let point = 3 * 4;
+    let j = 0.5;
+    let options = SolverOptions {
+        max_cutbacks: 0,
+        ..Default::default()
+    };
+    let strain_at = |e_c: Option<f64>| {
+        let material = Jump {
+            law,
+            point,
+            e_c,
+            j,
+            seen: Default::default(),
+        };
+        let mut s = Solver::new(&m, &material, options).unwrap();
+        s.solve_to(1.0, 1, |_, _| {}).unwrap();
+        // The last evaluation is the converged state's residual check.
+        *material.seen.lock().unwrap()
+    };
+    let (below, above) = (strain_at(None), strain_at(Some(f64::INFINITY)));
+    assert!(below < above, "{below} {above}");
+    let e_c = 0.5 * (below + above);
+    let material = Jump {
+        law,
+        point,
+        e_c: Some(e_c),
+        j,
+        seen: Default::default(),
+    };
+    let mut s = Solver::new(&m, &material, options).unwrap();
+    let e = s.solve_to(1.0, 1, |_, _| {}).unwrap_err().to_string();
+    println!("{e}");
+    assert!(
+        e.contains("no convergence")
+            && e.contains("they alternate with period two, as across a jump in the response"),
+        "{e}"
+    );
+    assert!(
+        e.contains("every material tangent keeps its stiffness"),
+        "{e}"
+    );
+    assert!(
+        e.contains("failed most at element 4 Gauss point 0")
+            && e.contains("with 100 % of the points' work")
+            && e.contains("(1 of 32 points hold 90 %)"),
+        "{e}"
+    );
+}

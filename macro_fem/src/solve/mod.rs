@@ -14,7 +14,7 @@ mod schur;
 
 use crate::assembly::{self, Assembled, GaussFailure, Model, Pattern};
 use crate::error::FemError;
-use crate::material::{Formulation, GaussPointId, Kinematics, Material};
+use crate::material::{Formulation, GaussPointId, Kinematics, MAX_STRAIN, Material};
 use linear::{LinearSolver, Ordering};
 use nalgebra::DMatrix;
 
@@ -216,6 +216,8 @@ pub struct Solver<'a, M: Material> {
     /// The iterate at which the last Newton attempt stopped without converging (for
     /// [`Solver::with_tangent_diagnosis`]); `None` after a success or a material failure.
     pub(crate) failed_iterate: Option<Vec<f64>>,
+    /// The iterate before it, when the attempt ran out of iterations.
+    pub(crate) failed_previous: Option<Vec<f64>>,
 }
 
 /// Below this ratio of [`crate::material::Response::weakest_mode`] a failure report says the
@@ -406,6 +408,7 @@ impl<'a, M: Material> Solver<'a, M> {
             fresh_assembly: false,
             steady_extension: false,
             failed_iterate: None,
+            failed_previous: None,
             on_iteration: None,
         };
         // One assembly at the unloaded state serves both checks (the mode Gram matrix is
@@ -836,7 +839,97 @@ impl<'a, M: Material> Solver<'a, M> {
         if failed > 0 {
             f.what += &format!(" ({failed} points could not be evaluated there)");
         }
+        if let Some(prev) = self.failed_previous.take()
+            && let Some(text) = self.linearization_mismatch(&prev, &u)
+        {
+            f.what += &text;
+        }
         f
+    }
+
+    /// Where Newton's linearization failed between its last two iterates `a` and `b` (the step
+    /// a → b solved K(a) δ = −R(a)): for every point, the work of the stress's departure from
+    /// its linear prediction, |(s(b) − s(a) − C(a) Δe) · Δe| dA (the work weights of the
+    /// formulation), and the report names the point with the largest share and how many points
+    /// hold nine tenths of the total. A share concentrated in a few points is a local
+    /// non-smoothness (an RVE switching contacts, a bond at its threshold) that a residual
+    /// alternating with period two points to; a spread one is a global nonlinearity.
+    fn linearization_mismatch(&self, a: &[f64], b: &[f64]) -> Option<String> {
+        if a.iter().chain(b).any(|x| !x.is_finite()) {
+            return None;
+        }
+        let m = self.model;
+        let collect = |u: &[f64]| {
+            let mut out = Vec::with_capacity(m.n_gauss());
+            self.for_each_point_at(u, |gp, pd, kin| {
+                out.push((*gp, *kin, m.rule.weights[gp.point] * pd.det_j))
+            });
+            out
+        };
+        let (pa, pb) = (collect(a), collect(b));
+        if pa.len() != pb.len() || pa.is_empty() {
+            return None;
+        }
+        let w = self.material.formulation().work_weights();
+        let shares: Vec<Option<f64>> = {
+            use rayon::prelude::*;
+            pa.par_iter()
+                .zip(&pb)
+                .map(|((gp, ka, area), (_, kb, _))| {
+                    let c = &self.committed[gp.index];
+                    let mut trial = c.clone();
+                    let ra = self.material.evaluate(gp, ka, c, &mut trial).ok()?;
+                    let rb = self.material.evaluate(gp, kb, c, &mut trial).ok()?;
+                    let (mut ea, mut eb) = ([0.0; MAX_STRAIN], [0.0; MAX_STRAIN]);
+                    let n = ka.strain(&mut ea);
+                    kb.strain(&mut eb);
+                    let mut work = 0.0;
+                    for i in 0..n {
+                        let de_i = eb[i] - ea[i];
+                        let lin: f64 = (0..n).map(|j| ra.c(i, j) * (eb[j] - ea[j])).sum();
+                        work += w[i] * (rb.stress[i] - ra.stress[i] - lin) * de_i;
+                    }
+                    let d = work.abs() * area;
+                    d.is_finite().then_some(d)
+                })
+                .collect()
+        };
+        let total: f64 = shares.iter().flatten().sum();
+        if total.is_nan() || total <= 0.0 {
+            return None;
+        }
+        let (worst, dmax) = shares
+            .iter()
+            .enumerate()
+            .filter_map(|(i, d)| d.map(|d| (i, d)))
+            .fold(
+                (0, -1.0),
+                |acc, (i, d)| if d > acc.1 { (i, d) } else { acc },
+            );
+        let mut sorted: Vec<f64> = shares.iter().flatten().copied().collect();
+        sorted.sort_by(|x, y| y.total_cmp(x));
+        let mut acc = 0.0;
+        let mut holding = 0;
+        for d in &sorted {
+            acc += d;
+            holding += 1;
+            if acc >= 0.9 * total {
+                break;
+            }
+        }
+        let g = pa[worst].0;
+        Some(format!(
+            "; the linearization of the last Newton step failed most at element {} Gauss point {} \
+             at ({:.4e}, {:.4e}), with {:.0} % of the points' work departing from the tangent's \
+             prediction ({} of {} points hold 90 %)",
+            g.element_id,
+            g.point,
+            g.x[0],
+            g.x[1],
+            100.0 * dmax / total,
+            holding,
+            shares.len()
+        ))
     }
 
     /// Per-Gauss-point output at the converged state: positions, stress T (4), couple stress

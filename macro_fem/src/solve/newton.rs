@@ -45,6 +45,7 @@ impl<M: Material> Solver<'_, M> {
     ) -> Result<(Vec<f64>, StepReport), AttemptFailure> {
         let model = self.model;
         self.failed_iterate = None;
+        self.failed_previous = None;
         let mut u = self.u.clone();
         let mut uf = self.free_part(&u);
         let uf0 = uf.clone();
@@ -95,6 +96,8 @@ impl<M: Material> Solver<'_, M> {
         let control = if is_preload { "preload" } else { "newton" };
         let mut rep = StepReport::new(self.reports.len() + 1, lam, fixed, control);
         let mut last_inc = f64::INFINITY;
+        // The iterate before the current one, for the failure report's linearization check.
+        let mut prev: Option<Vec<f64>> = None;
         // A re-equilibration goes past the cap while it converges steadily (`steady_within`).
         let cap = self.options.max_iterations;
         let hard_cap = if self.steady_extension {
@@ -198,16 +201,27 @@ impl<M: Material> Solver<'_, M> {
             }
             last_inc = dn.sqrt() / du.sqrt().max(1e-300);
             rep.increments.push(last_inc);
+            match &mut prev {
+                Some(p) => p.copy_from_slice(&u),
+                None => prev = Some(u.clone()),
+            }
             model.expand_with(&uf, lam, fixed, &mut u);
         }
         self.failed_iterate = Some(u);
+        self.failed_previous = prev;
+        let cycle = if period_two(&rep.residuals) {
+            "; they alternate with period two, as across a jump in the response"
+        } else {
+            ""
+        };
         Err(AttemptFailure {
             hopeless: false,
             what: format!(
-                "no convergence in {} iterations (last relative residual {:.3e}; the last five: {})",
+                "no convergence in {} iterations (last relative residual {:.3e}; the last five: {}{})",
                 rep.residuals.len() - 1,
                 rep.residuals.last().copied().unwrap_or(f64::NAN),
-                tail_of(&rep.residuals, 5)
+                tail_of(&rep.residuals, 5),
+                cycle
             ),
             gp: None,
         })
@@ -363,6 +377,26 @@ pub(crate) fn tail_of(r: &[f64], k: usize) -> String {
         .join(", ")
 }
 
+/// Whether the last six relative residuals alternate with period two: the steps between
+/// neighbours alternate in sign, each value is back within a tenth of that step of the one two
+/// before, the steps are not at round-off (1e-4 of the value), and neighbours are within a
+/// factor of ten. Newton does that when its iterates straddle a jump in the response, each step
+/// landing on the other branch's equilibrium; a floor of round-off scatters instead, and a
+/// linear rate falls.
+pub(crate) fn period_two(r: &[f64]) -> bool {
+    let n = r.len();
+    if n < 6 {
+        return false;
+    }
+    let t = &r[n - 6..];
+    if !t.iter().all(|x| x.is_finite() && *x > 0.0) {
+        return false;
+    }
+    let d = |k: usize| t[k] - t[k - 1];
+    (1..6).all(|k| d(k).abs() >= 1e-4 * t[k] && t[k] / t[k - 1] < 10.0 && t[k - 1] / t[k] < 10.0)
+        && (2..6).all(|k| d(k) * d(k - 1) < 0.0 && (t[k] - t[k - 2]).abs() <= 0.1 * d(k).abs())
+}
+
 /// Whether the relative residuals `r` (one per iteration) converge linearly at a rate that
 /// reaches `tol` within `left` more iterations: each of the last three iterations reduced the
 /// residual to at most 0.9 of the one before, and at the slowest of those three rates the
@@ -384,7 +418,7 @@ pub(crate) fn steady_within(r: &[f64], tol: f64, left: usize) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::{steady_within, tail_of};
+    use super::{period_two, steady_within, tail_of};
 
     fn geometric(r0: f64, rate: f64, n: usize) -> Vec<f64> {
         (0..n).map(|k| r0 * rate.powi(k as i32)).collect()
@@ -411,6 +445,29 @@ mod tests {
         assert!(!steady_within(&[1e-6; 10], 1e-9, 10_000));
         assert!(!steady_within(&[1.0, 0.5, f64::NAN, 0.1], 1e-9, 10_000));
         assert!(!steady_within(&[1.0, 0.5, 0.25], 1e-9, 10_000));
+    }
+
+    /// Period two: 1.47e-2, 1.48e-2 alternating (the jump test in `failure_reports.rs`), and
+    /// the stiff-contact FE² run's 2.58e-6, 2.63e-6; not a floor, a linear rate, a short
+    /// history or a NaN.
+    #[test]
+    fn period_two_is_an_alternation_and_not_a_floor_or_a_rate() {
+        assert!(period_two(&[
+            1.0, 1.47e-2, 1.48e-2, 1.47e-2, 1.48e-2, 1.47e-2, 1.48e-2
+        ]));
+        assert!(period_two(&[
+            2.58e-6, 2.63e-6, 2.58e-6, 2.63e-6, 2.58e-6, 2.63e-6
+        ]));
+        assert!(!period_two(&[1e-6; 8]));
+        assert!(!period_two(&geometric(1.0, 0.5, 8)));
+        assert!(!period_two(&[1.0, 0.5, 1.0, 0.5, 1.0]));
+        assert!(!period_two(&[1.0, 0.5, 1.0, f64::NAN, 1.0, 0.5]));
+        // Neighbours a factor of ten apart: not the straddle of a small jump.
+        assert!(!period_two(&[1.0, 0.05, 1.0, 0.05, 1.0, 0.05]));
+        // Round-off scatter that happens to alternate in sign does not come back.
+        assert!(!period_two(&[
+            1.0e-12, 1.3e-12, 0.9e-12, 1.2e-12, 1.05e-12, 1.25e-12
+        ]));
     }
 
     #[test]
