@@ -729,3 +729,47 @@ fn a_snapshot_outside_the_specimen_is_exit_2() {
     );
     assert!(sum.is_null());
 }
+
+/// Hard case: stiff contacts (E_p = 100), `compression = "full"`, confinement 10, φ_max 1°. After
+/// load step 114 the re-equilibration's residual alternated with period two (2.58e-6, 2.63e-6)
+/// and the run stopped with exit 3: one RVE (element 65, Gauss point 0; the failure report's
+/// linearization check put all of the departure there) holds two equilibria at the macro
+/// strain of the iterates, and its solve from the committed state landed on one or the other
+/// depending on the strain (probed along the last Newton step: a parallel branch beyond 0.375 of
+/// it, stress offset 7e-5). The macro solver now retries such an attempt once with the RVEs
+/// followed along the path from the committed state in four substeps
+/// (`Material::set_path_following`), and the run goes on past step 114 — to its 400-step limit,
+/// measured (61 s on 2 threads). Checked here to step 120, on 1 and 2 threads, bitwise alike.
+#[test]
+fn a_bistable_rve_is_followed_along_the_path_and_the_run_goes_on() {
+    let mut curves = Vec::new();
+    for threads in ["run.threads=1", "run.threads=2"] {
+        let mut args = Vec::new();
+        for kv in [
+            "rve.beam.compression=\"full\"",
+            "loading.confinement=10",
+            "rve.beam.phi_max_deg=1.0",
+            "rve.contact.E_p=100",
+            "run.max_steps=120",
+            "output.vtk=false",
+            threads,
+        ] {
+            args.push("--set");
+            args.push(kv);
+        }
+        let (code, err, s, _) = run("bistable", &args);
+        assert_eq!(code, 0, "{err}");
+        assert_eq!(s["stopped_by"], "max_steps", "{}", s["stopped_by"]);
+        assert_eq!(s["steps"].as_array().unwrap().len(), 120);
+        let st = &s["rve_statistics"];
+        let retries = st["path_following_retries"].as_u64().unwrap();
+        assert!(
+            retries >= 1 && st["path_following_evaluations"].as_u64().unwrap() > 0,
+            "{st}"
+        );
+        let notes = s["notes"].to_string();
+        assert!(notes.contains("whose residuals repeated"), "{notes}");
+        curves.push((s["curve"].clone(), s["results"].clone()));
+    }
+    assert_eq!(curves[0], curves[1], "the run depends on the thread count");
+}

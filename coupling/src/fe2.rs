@@ -808,6 +808,8 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         "dr_fallbacks": c.fallbacks.load(Ordering::Relaxed),
         "bond_failures_evaluated": c.bond_failures.load(Ordering::Relaxed),
         "rve_failures": c.failures.load(Ordering::Relaxed),
+        "path_following_retries": c.path_following_retries.load(Ordering::Relaxed),
+        "path_following_evaluations": c.path_following.load(Ordering::Relaxed),
     });
     summary.extra.insert("rve_statistics".into(), counters);
     summary.extra.insert(
@@ -827,13 +829,22 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
         }),
     );
     let fallbacks = c.fallbacks.load(Ordering::Relaxed);
+    let retries = c.path_following_retries.load(Ordering::Relaxed);
+    let mut notes = Vec::new();
     if fallbacks > 0 {
-        summary.extra.insert(
-            "notes".into(),
-            json!([format!(
-                "Newton stalled in {fallbacks} RVE solves; dynamic relaxation took over (see steps[].dr_fallback_points)"
-            )]),
-        );
+        notes.push(format!(
+            "Newton stalled in {fallbacks} RVE solves; dynamic relaxation took over (see steps[].dr_fallback_points)"
+        ));
+    }
+    if retries > 0 {
+        notes.push(format!(
+            "{retries} macro attempts whose residuals repeated (a period of two to four) were retried with the RVEs solved along the path from the committed state in {} substeps ({} RVE evaluations; rve_statistics)",
+            crate::rve::PATH_SUBSTEPS,
+            c.path_following.load(Ordering::Relaxed)
+        ));
+    }
+    if !notes.is_empty() {
+        summary.extra.insert("notes".into(), json!(notes));
     }
     summary
         .extra

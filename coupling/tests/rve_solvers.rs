@@ -8,6 +8,7 @@ use coupling::rve::material::{Realizations, RveMaterial};
 use coupling::rve::tangent::micropolar_g;
 use coupling::rve::{
     Cohesion, Configuration, Realization, RveFailure, RveSpec, SolverKind, SolverSpec, evaluate,
+    evaluate_along,
 };
 use macro_fem::material::{Kinematics, Material};
 use micro_dem::statics::{NewtonOptions, RelaxOptions, StaticsError};
@@ -610,4 +611,57 @@ fn large_granular_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation()
     );
     assert!(d_sigma <= 1e-10 && d_tan <= 1e-10);
     assert!(d_dr <= 1e-6, "{d_dr:e}");
+}
+
+/// Where the equilibrium is unique the path-following evaluation (`evaluate_along`, the macro
+/// solver's retry after a period-two cycle) gives the single solve's answer: the bonded RVE_7
+/// in its elastic range (linear, so to round-off) and the granular RVE_7 under compression,
+/// its contacts closing on the way (frictionless and elastic, so path-independent: to the
+/// solver tolerance). From a loaded state it follows on from that state's own strain.
+#[test]
+fn path_following_gives_the_single_solve_where_the_equilibrium_is_unique() {
+    let sigma_rel = |a: &[f64], b: &[f64]| {
+        let n: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        n / b.iter().map(|y| y * y).sum::<f64>().sqrt()
+    };
+    let spec = beam_spec(7);
+    let real = Realization::build(&spec, 3).unwrap();
+    let rule = rule_of(&spec);
+    let v = Configuration::virgin(&real);
+    let g = micropolar_g([[-4e-5, 1e-5], [5e-6, -8e-5]], 0.0, [2e-3, -1e-3]);
+    let (one, _) = eval(&real, &spec, rule.as_ref(), &g, &v);
+    assert!(one.events.is_empty() && one.broken_total == 0);
+    let mut to = v.clone();
+    let along = evaluate_along(&real, &spec, rule.as_ref(), &g, &v, &mut to, 4).unwrap();
+    let d = sigma_rel(&along.sigma, &one.sigma);
+    println!("bonded, elastic: |Σ_along − Σ| / |Σ| = {d:.1e}");
+    assert!(d < 1e-12, "{d:e}");
+    assert_eq!(to.g[..7], g[..7]);
+
+    let (base, real, v, g) = granular_compression();
+    let (one, _) = eval(&real, &base, None, &g, &v);
+    let mut to = v.clone();
+    let along = evaluate_along(&real, &base, None, &g, &v, &mut to, 4).unwrap();
+    let d = sigma_rel(&along.sigma, &one.sigma);
+    println!(
+        "granular, {} contacts: |Σ_along − Σ| / |Σ| = {d:.1e}",
+        along.contacts
+    );
+    assert!(along.contacts > 0 && along.contacts == one.contacts);
+    assert!(d < 1e-8, "{d:e}");
+    // On from the loaded state: the same answer as from the virgin one.
+    let g2: Vec<f64> = g.iter().map(|x| 1.5 * x).collect();
+    let mut g2a = [0.0; 10];
+    g2a.copy_from_slice(&g2);
+    let (from_v, _) = eval(&real, &base, None, &g2a, &v);
+    let mut to2 = to.clone();
+    let on = evaluate_along(&real, &base, None, &g2a, &to, &mut to2, 4).unwrap();
+    let d = sigma_rel(&on.sigma, &from_v.sigma);
+    println!("granular, on from the loaded state: {d:.1e}");
+    assert!(d < 1e-8, "{d:e}");
 }

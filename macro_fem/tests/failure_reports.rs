@@ -1,8 +1,11 @@
 //! What a Newton failure that names no Gauss point says about the material
 //! (`Solver::with_tangent_diagnosis`): every point is evaluated at the iterate where Newton
 //! stopped, and the report names the weakest tangent (`Response::weakest_mode`) and how many
-//! points have lost their stiffness in some mode. The load-step and re-equilibration reports of
-//! a tangent that is only inexact, and keeps its stiffness, are checked in `reequilibration.rs`.
+//! points have lost their stiffness in some mode, or — out of iterations — where the last Newton
+//! step's linearization failed; an attempt whose residuals alternate with period two is retried
+//! once with the material's path-following evaluation (`Material::set_path_following`). The
+//! load-step and re-equilibration reports of a tangent that is only inexact, and keeps its
+//! stiffness, are checked in `reequilibration.rs`.
 
 use macro_fem::bc::{BoundaryConditions, Component, Load};
 use macro_fem::element::ElementType;
@@ -143,6 +146,11 @@ struct Jump {
     j: f64,
     /// The point's ε̄22 at its last evaluation.
     seen: std::sync::Mutex<f64>,
+    /// Whether the law has a path-following evaluation (`Material::set_path_following`), and
+    /// whether it is on: it then stays on the branch of the committed state, which has no
+    /// jump (a bistable point followed from where it was).
+    can_follow: bool,
+    following: std::sync::atomic::AtomicBool,
 }
 
 impl Material for Jump {
@@ -153,6 +161,14 @@ impl Material for Jump {
     }
 
     fn initial_state(&self, _gp: &GaussPointId) {}
+
+    fn set_path_following(&self, on: bool) -> bool {
+        if self.can_follow {
+            self.following
+                .store(on, std::sync::atomic::Ordering::Relaxed);
+        }
+        self.can_follow
+    }
 
     fn evaluate(
         &self,
@@ -166,7 +182,8 @@ impl Material for Jump {
         kin.strain(&mut e);
         if gp.index == self.point {
             *self.seen.lock().unwrap() = e[1];
-            if self.e_c.is_some_and(|c| e[1] < c) {
+            let follow = self.following.load(std::sync::atomic::Ordering::Relaxed);
+            if !follow && self.e_c.is_some_and(|c| e[1] < c) {
                 r.stress[1] -= self.j;
             }
         }
@@ -178,9 +195,10 @@ impl Material for Jump {
 /// branches (without the jump the point's ε̄22 is below e_c, with it above): no state is in
 /// equilibrium, each Newton step lands on the other branch's equilibrium, and the residual
 /// alternates with period two. The report names that point as holding all the departure from
-/// the linearization (1 point of 32 holding 90 %), and the tangents as sound.
+/// the linearization (1 point of 32 holding 90 %), and the tangents as sound. A law with a
+/// path-following evaluation is retried once with it, and converges.
 #[test]
-fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps() {
+fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps_and_retried_along_the_path() {
     let et = ElementType::parse("Q4/Q4").unwrap();
     let mesh =
         structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
@@ -210,6 +228,8 @@ fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps() {
             e_c,
             j,
             seen: Default::default(),
+            can_follow: false,
+            following: Default::default(),
         };
         let mut s = Solver::new(&m, &material, options).unwrap();
         s.solve_to(1.0, 1, |_, _| {}).unwrap();
@@ -225,13 +245,15 @@ fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps() {
         e_c: Some(e_c),
         j,
         seen: Default::default(),
+        can_follow: false,
+        following: Default::default(),
     };
     let mut s = Solver::new(&m, &material, options).unwrap();
     let e = s.solve_to(1.0, 1, |_, _| {}).unwrap_err().to_string();
     println!("{e}");
     assert!(
         e.contains("no convergence")
-            && e.contains("they alternate with period two, as across a jump in the response"),
+            && e.contains("they repeat with period 2, as across a jump in the response"),
         "{e}"
     );
     assert!(
@@ -244,4 +266,30 @@ fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps() {
             && e.contains("(1 of 32 points hold 90 %)"),
         "{e}"
     );
+    assert_eq!(s.path_following_retries, 0);
+    // A law that can follow its committed branch is retried once that way, and the retry
+    // converges to the jump-free equilibrium (the point's ε̄22 where it was without the jump).
+    let material = Jump {
+        law,
+        point,
+        e_c: Some(e_c),
+        j,
+        seen: Default::default(),
+        can_follow: true,
+        following: Default::default(),
+    };
+    let mut s = Solver::new(&m, &material, options).unwrap();
+    s.solve_to(1.0, 1, |_, _| {}).unwrap();
+    assert_eq!(
+        (s.path_following_retries, s.path_following_successes),
+        (1, 1)
+    );
+    let rep = s.reports.last().unwrap();
+    assert!(rep.path_following && rep.iterations <= 3, "{rep:?}");
+    assert!(
+        !material
+            .following
+            .load(std::sync::atomic::Ordering::Relaxed)
+    );
+    assert!((*material.seen.lock().unwrap() - below).abs() <= 1e-12 * below.abs());
 }

@@ -167,6 +167,11 @@ pub struct Counters {
     pub evaluation_ns: AtomicU64,
     /// Evaluations at a state's own kinematics answered from [`RveState::cached`].
     pub cached: AtomicU64,
+    /// Evaluations followed along the path in substeps ([`super::evaluate_along`]), while the
+    /// macro solver retried an attempt with `Material::set_path_following`.
+    pub path_following: AtomicU64,
+    /// Macro attempts retried that way.
+    pub path_following_retries: AtomicU64,
     /// Wall nanoseconds of the FE² driver's stages (`crate::fe2::drive`): macro Newton
     /// solves (assembly with the RVE evaluations, factorization, solve, commit), break passes
     /// (parallel over the points), and the search for the next critical bond.
@@ -273,6 +278,10 @@ pub struct RveMaterial {
     /// The macro tangent of each intact realization at zero kinematics (the reference of the
     /// localization indicator, [`Self::localization`]); `None` where that solve fails.
     elastic: Vec<Option<MacroTangent>>,
+    /// Solve along the path from the committed state ([`super::evaluate_along`]) rather than
+    /// once from the affine predictor: switched by the macro solver for one retry
+    /// (`Material::set_path_following`).
+    path_following: std::sync::atomic::AtomicBool,
 }
 
 impl RveMaterial {
@@ -301,6 +310,7 @@ impl RveMaterial {
             breaking: BreakingMode::Staggered,
             counters: Counters::default(),
             elastic,
+            path_following: Default::default(),
         })
     }
 
@@ -395,14 +405,27 @@ impl RveMaterial {
         self.counters.evaluations.fetch_add(1, Ordering::Relaxed);
         trial.cached = None;
         let t0 = std::time::Instant::now();
-        let resp = evaluate(
-            real,
-            &self.spec,
-            rule.as_ref(),
-            g,
-            &committed.config,
-            &mut trial.config,
-        )
+        let resp = if self.path_following.load(Ordering::Relaxed) {
+            self.counters.path_following.fetch_add(1, Ordering::Relaxed);
+            super::evaluate_along(
+                real,
+                &self.spec,
+                rule.as_ref(),
+                g,
+                &committed.config,
+                &mut trial.config,
+                super::PATH_SUBSTEPS,
+            )
+        } else {
+            evaluate(
+                real,
+                &self.spec,
+                rule.as_ref(),
+                g,
+                &committed.config,
+                &mut trial.config,
+            )
+        }
         .inspect(|_| {
             let ns = elapsed_ns(t0);
             self.counters.evaluation_ns.fetch_add(ns, Ordering::Relaxed);
@@ -660,6 +683,16 @@ impl Material for RveMaterial {
     /// A damaged RVE is a Newton solve, an intact one a matrix product: in the default scene
     /// one element task each takes a step on two threads from 20.8 to 19.3 ms (1 thread:
     /// 32.4 ms), against rayon's ranges that kept the band's elements in one thread's range.
+    fn set_path_following(&self, on: bool) -> bool {
+        if on {
+            self.counters
+                .path_following_retries
+                .fetch_add(1, Ordering::Relaxed);
+        }
+        self.path_following.store(on, Ordering::Relaxed);
+        true
+    }
+
     fn uneven_elements(&self) -> bool {
         true
     }

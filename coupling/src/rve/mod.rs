@@ -1078,6 +1078,56 @@ pub fn evaluate(
     Ok(resp)
 }
 
+/// Substeps of [`evaluate_along`].
+pub const PATH_SUBSTEPS: usize = 4;
+
+/// [`evaluate`] followed along the straight path from `from.g` to `g` in `n` equal substeps,
+/// each solved from the equilibrium of the one before: the equilibrium connected to the
+/// committed one, where a single solve from the affine predictor may land on another (an RVE
+/// with contacts can hold two equilibria at one macro strain, and which one Newton finds then
+/// depends on the strain: a jump in the response; `macro_fem`'s
+/// `Material::set_path_following`). Bonds that break on the way break in order; the response
+/// is the last substep's, with the events and fallbacks of all.
+pub fn evaluate_along(
+    real: &Realization,
+    spec: &RveSpec,
+    rule: Option<&Breaking>,
+    g: &[f64],
+    from: &Configuration,
+    to: &mut Configuration,
+    n: usize,
+) -> Result<RveResponse, RveFailure> {
+    let m = real.order.m();
+    if let Some(k) = g.iter().take(m).position(|x| !x.is_finite()) {
+        return Err(RveFailure::NonFinite(k));
+    }
+    let n = n.max(1);
+    let mut at = from.clone();
+    let mut events = Vec::new();
+    let mut fallback = false;
+    for k in 1..=n {
+        let s = k as f64 / n as f64;
+        let mut gk = [0.0; 10];
+        for i in 0..m {
+            gk[i] = if k == n {
+                g[i]
+            } else {
+                from.g[i] + s * (g[i] - from.g[i])
+            };
+        }
+        let mut resp = evaluate(real, spec, rule, &gk[..m], &at, to)?;
+        events.append(&mut resp.events);
+        fallback |= resp.fallback;
+        if k == n {
+            resp.events = events;
+            resp.fallback = fallback;
+            return Ok(resp);
+        }
+        at.clone_from(to);
+    }
+    unreachable!("the loop returns at its last substep")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -97,6 +97,10 @@ pub struct StepReport {
     /// Energy dissipated in the step, ½ (f₀ᵀu₁ − f₁ᵀu₀) (path-following steps of materials
     /// with secant unloading).
     pub dissipated: Option<f64>,
+    /// Converged on the retry with the material's path-following evaluation after an attempt
+    /// whose residuals repeated with a period of two to four
+    /// ([`crate::material::Material::set_path_following`]).
+    pub path_following: bool,
 }
 
 impl StepReport {
@@ -111,6 +115,7 @@ impl StepReport {
             cutbacks: 0,
             control,
             dissipated: None,
+            path_following: false,
         }
     }
 }
@@ -218,6 +223,14 @@ pub struct Solver<'a, M: Material> {
     pub(crate) failed_iterate: Option<Vec<f64>>,
     /// The iterate before it, when the attempt ran out of iterations.
     pub(crate) failed_previous: Option<Vec<f64>>,
+    /// The period with which the residuals of the last attempt repeated when it ran out of
+    /// iterations ([`newton::residual_cycle`]).
+    pub(crate) failed_cycle: Option<usize>,
+    /// Attempts retried with the material's path-following evaluation
+    /// ([`Material::set_path_following`]) after a period-two failure, and how many of them
+    /// converged.
+    pub path_following_retries: usize,
+    pub path_following_successes: usize,
 }
 
 /// Below this ratio of [`crate::material::Response::weakest_mode`] a failure report says the
@@ -409,6 +422,9 @@ impl<'a, M: Material> Solver<'a, M> {
             steady_extension: false,
             failed_iterate: None,
             failed_previous: None,
+            failed_cycle: None,
+            path_following_retries: 0,
+            path_following_successes: 0,
             on_iteration: None,
         };
         // One assembly at the unloaded state serves both checks (the mode Gram matrix is
@@ -853,7 +869,7 @@ impl<'a, M: Material> Solver<'a, M> {
     /// formulation), and the report names the point with the largest share and how many points
     /// hold nine tenths of the total. A share concentrated in a few points is a local
     /// non-smoothness (an RVE switching contacts, a bond at its threshold) that a residual
-    /// alternating with period two points to; a spread one is a global nonlinearity.
+    /// repeating with a short period points to; a spread one is a global nonlinearity.
     fn linearization_mismatch(&self, a: &[f64], b: &[f64]) -> Option<String> {
         if a.iter().chain(b).any(|x| !x.is_finite()) {
             return None;

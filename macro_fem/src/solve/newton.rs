@@ -29,10 +29,38 @@ pub enum PathEnd {
 }
 
 impl<M: Material> Solver<'_, M> {
-    /// One Newton attempt at load factor `lam` from the converged state.
+    /// One Newton attempt at load factor `lam` from the converged state; one that runs out of
+    /// iterations with residuals that repeat ([`residual_cycle`]) is tried once more with the material's
+    /// path-following evaluation, if it has one ([`Material::set_path_following`]).
     pub(crate) fn attempt(&mut self, lam: f64) -> Result<(Vec<f64>, StepReport), AttemptFailure> {
         let s = self.preload;
-        self.attempt_to(lam, s)
+        let first = self.attempt_to(lam, s);
+        let period = match (&first, self.failed_cycle) {
+            (Err(_), Some(p)) => p,
+            _ => return first,
+        };
+        if !self.material.set_path_following(true) {
+            return first;
+        }
+        self.path_following_retries += 1;
+        self.factor_valid = false;
+        let second = self.attempt_to(lam, s);
+        self.material.set_path_following(false);
+        match second {
+            Ok((u, mut rep)) => {
+                self.path_following_successes += 1;
+                rep.path_following = true;
+                Ok((u, rep))
+            }
+            Err(mut f) => {
+                f.what = format!(
+                    "{} (retried with the material's path-following evaluation after a first \
+                     attempt whose residuals repeated with period {})",
+                    f.what, period
+                );
+                Err(f)
+            }
+        }
     }
 
     /// One Newton attempt at load factor `lam` and constant-part factor `fixed` (the preload
@@ -46,6 +74,7 @@ impl<M: Material> Solver<'_, M> {
         let model = self.model;
         self.failed_iterate = None;
         self.failed_previous = None;
+        self.failed_cycle = None;
         let mut u = self.u.clone();
         let mut uf = self.free_part(&u);
         let uf0 = uf.clone();
@@ -209,10 +238,11 @@ impl<M: Material> Solver<'_, M> {
         }
         self.failed_iterate = Some(u);
         self.failed_previous = prev;
-        let cycle = if period_two(&rep.residuals) {
-            "; they alternate with period two, as across a jump in the response"
-        } else {
-            ""
+        let period = residual_cycle(&rep.residuals);
+        self.failed_cycle = period;
+        let cycle = match period {
+            Some(p) => format!("; they repeat with period {p}, as across a jump in the response"),
+            None => String::new(),
         };
         Err(AttemptFailure {
             hopeless: false,
@@ -377,24 +407,28 @@ pub(crate) fn tail_of(r: &[f64], k: usize) -> String {
         .join(", ")
 }
 
-/// Whether the last six relative residuals alternate with period two: the steps between
-/// neighbours alternate in sign, each value is back within a tenth of that step of the one two
-/// before, the steps are not at round-off (1e-4 of the value), and neighbours are within a
-/// factor of ten. Newton does that when its iterates straddle a jump in the response, each step
-/// landing on the other branch's equilibrium; a floor of round-off scatters instead, and a
-/// linear rate falls.
-pub(crate) fn period_two(r: &[f64]) -> bool {
-    let n = r.len();
-    if n < 6 {
-        return false;
-    }
-    let t = &r[n - 6..];
-    if !t.iter().all(|x| x.is_finite() && *x > 0.0) {
-        return false;
-    }
-    let d = |k: usize| t[k] - t[k - 1];
-    (1..6).all(|k| d(k).abs() >= 1e-4 * t[k] && t[k] / t[k - 1] < 10.0 && t[k - 1] / t[k] < 10.0)
-        && (2..6).all(|k| d(k) * d(k - 1) < 0.0 && (t[k] - t[k - 2]).abs() <= 0.1 * d(k).abs())
+/// The period (2 to 4) with which the last relative residuals repeat, if they do: the last
+/// `p` values each within 3 % of the one `p` before, and not all alike (the largest of them
+/// at least 1.001 times the smallest, so that a floor, which is period one, is not a cycle).
+/// Newton does that when its iterates straddle a jump in the response, each step landing on
+/// the other branch's equilibrium (period two), or when several points take turns (longer
+/// periods); a floor of round-off scatters instead, and a linear rate falls.
+pub(crate) fn residual_cycle(r: &[f64]) -> Option<usize> {
+    (2..=4).find(|&p| {
+        let n = r.len();
+        if n < 2 * p {
+            return false;
+        }
+        let t = &r[n - 2 * p..];
+        if !t.iter().all(|x| x.is_finite() && *x > 0.0) {
+            return false;
+        }
+        let repeats = (p..2 * p).all(|k| (t[k] - t[k - p]).abs() <= 0.03 * t[k].max(t[k - p]));
+        let last = &t[p..];
+        let hi = last.iter().copied().fold(0.0f64, f64::max);
+        let lo = last.iter().copied().fold(f64::INFINITY, f64::min);
+        repeats && hi >= 1.001 * lo
+    })
 }
 
 /// Whether the relative residuals `r` (one per iteration) converge linearly at a rate that
@@ -418,7 +452,7 @@ pub(crate) fn steady_within(r: &[f64], tol: f64, left: usize) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::{period_two, steady_within, tail_of};
+    use super::{residual_cycle, steady_within, tail_of};
 
     fn geometric(r0: f64, rate: f64, n: usize) -> Vec<f64> {
         (0..n).map(|k| r0 * rate.powi(k as i32)).collect()
@@ -447,27 +481,28 @@ mod tests {
         assert!(!steady_within(&[1.0, 0.5, 0.25], 1e-9, 10_000));
     }
 
-    /// Period two: 1.47e-2, 1.48e-2 alternating (the jump test in `failure_reports.rs`), and
-    /// the stiff-contact FE² run's 2.58e-6, 2.63e-6; not a floor, a linear rate, a short
-    /// history or a NaN.
+    /// Period two: 1.472e-2, 1.48e-2 alternating (the jump test in `failure_reports.rs`), and
+    /// the stiff-contact FE² run's 2.58e-6, 2.63e-6; period four: the `"bending"` run's
+    /// 8.02e-6, 3.77e-5, 3.57e-6, 3.63e-5; not a floor, a linear rate, a short history, a NaN
+    /// or scatter that does not come back.
     #[test]
-    fn period_two_is_an_alternation_and_not_a_floor_or_a_rate() {
-        assert!(period_two(&[
-            1.0, 1.47e-2, 1.48e-2, 1.47e-2, 1.48e-2, 1.47e-2, 1.48e-2
-        ]));
-        assert!(period_two(&[
-            2.58e-6, 2.63e-6, 2.58e-6, 2.63e-6, 2.58e-6, 2.63e-6
-        ]));
-        assert!(!period_two(&[1e-6; 8]));
-        assert!(!period_two(&geometric(1.0, 0.5, 8)));
-        assert!(!period_two(&[1.0, 0.5, 1.0, 0.5, 1.0]));
-        assert!(!period_two(&[1.0, 0.5, 1.0, f64::NAN, 1.0, 0.5]));
-        // Neighbours a factor of ten apart: not the straddle of a small jump.
-        assert!(!period_two(&[1.0, 0.05, 1.0, 0.05, 1.0, 0.05]));
-        // Round-off scatter that happens to alternate in sign does not come back.
-        assert!(!period_two(&[
-            1.0e-12, 1.3e-12, 0.9e-12, 1.2e-12, 1.05e-12, 1.25e-12
-        ]));
+    fn residual_cycles_are_repeats_and_not_floors_or_rates() {
+        let two = [1.0, 1.472e-2, 1.48e-2, 1.472e-2, 1.48e-2, 1.472e-2, 1.48e-2];
+        assert_eq!(residual_cycle(&two), Some(2));
+        let two = [2.58e-6, 2.63e-6, 2.58e-6, 2.63e-6, 2.58e-6, 2.63e-6];
+        assert_eq!(residual_cycle(&two), Some(2));
+        let four = [
+            1.0, 8.02e-6, 3.77e-5, 3.57e-6, 3.63e-5, 8.02e-6, 3.77e-5, 3.57e-6, 3.63e-5,
+        ];
+        assert_eq!(residual_cycle(&four), Some(4));
+        assert_eq!(residual_cycle(&[1e-6; 8]), None);
+        assert_eq!(residual_cycle(&geometric(1.0, 0.5, 8)), None);
+        assert_eq!(residual_cycle(&[1.0, 0.5, 1.0]), None);
+        assert_eq!(residual_cycle(&[1.0, 0.5, 1.0, f64::NAN, 1.0, 0.5]), None);
+        let scatter = [
+            1.0e-12, 1.3e-12, 0.9e-12, 1.2e-12, 1.05e-12, 1.25e-12, 0.8e-12, 1.1e-12,
+        ];
+        assert_eq!(residual_cycle(&scatter), None);
     }
 
     #[test]
