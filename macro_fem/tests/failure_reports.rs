@@ -293,3 +293,133 @@ fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps_and_retried_al
     );
     assert!((*material.seen.lock().unwrap() - below).abs() <= 1e-12 * below.abs());
 }
+
+/// The micropolar law scaled by its history factor, which fails to evaluate at one point once
+/// that point's |ε̄22| exceeds `e_max` — unless its path-following evaluation is on (an RVE
+/// whose single solve fails where the solve in substeps succeeds).
+struct Fragile {
+    law: LinearMicropolar,
+    point: usize,
+    e_max: std::sync::Mutex<f64>,
+    following: std::sync::atomic::AtomicBool,
+    seen: std::sync::Mutex<f64>,
+}
+
+impl Material for Fragile {
+    type State = f64;
+
+    fn formulation(&self) -> Formulation {
+        Formulation::Micropolar
+    }
+
+    fn initial_state(&self, _gp: &GaussPointId) -> f64 {
+        1.0
+    }
+
+    fn set_path_following(&self, on: bool) -> bool {
+        self.following
+            .store(on, std::sync::atomic::Ordering::Relaxed);
+        true
+    }
+
+    fn evaluate(
+        &self,
+        gp: &GaussPointId,
+        kin: &Kinematics,
+        committed: &f64,
+        trial: &mut f64,
+    ) -> Result<Response, MaterialError> {
+        let mut e = [0.0; macro_fem::material::MAX_STRAIN];
+        kin.strain(&mut e);
+        if gp.index == self.point {
+            *self.seen.lock().unwrap() = e[1];
+            let e_max = *self.e_max.lock().unwrap();
+            if e[1].abs() > e_max && !self.following.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(MaterialError("cannot equilibrate".into()));
+            }
+        }
+        let mut r = self.law.evaluate(gp, kin, &(), &mut ())?;
+        *trial = *committed;
+        for v in r.stress[..r.n]
+            .iter_mut()
+            .chain(&mut r.tangent[..r.n * r.n])
+        {
+            *v *= committed;
+        }
+        r.energy_density *= committed;
+        Ok(r)
+    }
+}
+
+/// A re-equilibration cannot cut back: when a point cannot be evaluated there, the attempt is
+/// retried once with the path-following evaluation, and converges. The lower half is softened
+/// after the load step, so that the point (in it) strains more than it may in one solve.
+#[test]
+fn a_reequilibration_whose_point_fails_is_retried_along_the_path() {
+    let et = ElementType::parse("Q4/Q4").unwrap();
+    let mesh =
+        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
+    let mut bc = BoundaryConditions::default();
+    bc.fix("bottom", Component::Ux, 0.0)
+        .fix("bottom", Component::Uy, 0.0)
+        .fix("bottom", Component::Phi, 0.0)
+        .fix("top", Component::Uy, -0.01);
+    let m = Model::new(mesh, et, Formulation::Micropolar, &bc).unwrap();
+    let point = 3 * 4;
+    let material = Fragile {
+        law: LinearMicropolar::new(MicropolarConstants {
+            lambda: 500.0,
+            mu: 400.0,
+            mu_c: 100.0,
+            d: 0.01,
+        }),
+        point,
+        e_max: std::sync::Mutex::new(f64::INFINITY),
+        following: Default::default(),
+        seen: Default::default(),
+    };
+    let mut s = Solver::new(&m, &material, SolverOptions::default()).unwrap();
+    s.solve_to(1.0, 1, |_, _| {}).unwrap();
+    let loaded = material.seen.lock().unwrap().abs();
+    let ngp = m.rule.len();
+    for (k, e) in m.elements.iter().enumerate() {
+        let yc: f64 = e.nodes.iter().map(|&n| m.nodes[n][1]).sum::<f64>() / e.nodes.len() as f64;
+        if yc < 1.0 {
+            for q in 0..ngp {
+                s.committed[k * ngp + q] = 0.5;
+            }
+        }
+    }
+    // The point may strain 1 % more than it did: the softening takes it further.
+    *material.e_max.lock().unwrap() = 1.01 * loaded;
+    let rep = s.reequilibrate().unwrap();
+    assert!(rep.path_following, "{rep:?}");
+    assert_eq!(
+        (s.path_following_retries, s.path_following_successes),
+        (1, 1)
+    );
+    let after = material.seen.lock().unwrap().abs();
+    assert!(after > 1.01 * loaded, "{after} against {loaded}");
+    assert!(
+        !material
+            .following
+            .load(std::sync::atomic::Ordering::Relaxed)
+    );
+    // A load step is cut back instead: no retry, and the failure names the point.
+    *material.e_max.lock().unwrap() = 0.5 * loaded;
+    let mut s = Solver::new(
+        &m,
+        &material,
+        SolverOptions {
+            max_cutbacks: 0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let e = s.solve_to(1.0, 1, |_, _| {}).unwrap_err().to_string();
+    assert!(
+        e.contains("cannot equilibrate") && e.contains("Gauss point 0"),
+        "{e}"
+    );
+    assert_eq!(s.path_following_retries, 0);
+}

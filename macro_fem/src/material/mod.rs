@@ -387,9 +387,10 @@ pub trait Material: Send + Sync {
     /// one (default: no). An FE² RVE may hold two equilibria at one macro strain, and its
     /// solve from the committed state then lands on one or the other depending on the strain:
     /// its response jumps, and the macro Newton iterates straddle the jump with residuals that
-    /// repeat (period two; longer when several points take turns). Followed from the committed state in substeps instead, the solve stays on
-    /// the branch connected to it. The solver switches it on to retry such an attempt once,
-    /// and off after; the law must then give the same response on any thread count.
+    /// repeat (period two; longer when several points take turns). Followed from the committed
+    /// state in substeps instead, the solve stays on the branch connected to it. The solver
+    /// switches it on to retry such an attempt once, and off after; the law must then give the
+    /// same response on any thread count.
     fn set_path_following(&self, _on: bool) -> bool {
         false
     }

@@ -235,8 +235,8 @@ pub struct Solver<'a, M: Material> {
 
 /// Below this ratio of [`crate::material::Response::weakest_mode`] a failure report says the
 /// material tangent has (almost) no stiffness in a mode: a dozen digits above round-off, far
-/// below any sound law (a plane-strain isotropic law gives 1 − 2ν, 0.4 at ν = 0.3; only one within
-/// 1e-6 of incompressibility reads as one that has lost a mode).
+/// below any sound law (a plane-strain isotropic law gives 1 − 2ν, 0.4 at ν = 0.3; only one
+/// within 1e-6 of incompressibility reads as one that has lost a mode).
 pub const LOST_STIFFNESS_RATIO: f64 = 1e-6;
 
 /// How far past `max_iterations` a steadily converging re-equilibration may go (a multiple of

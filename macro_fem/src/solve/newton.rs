@@ -29,15 +29,30 @@ pub enum PathEnd {
 }
 
 impl<M: Material> Solver<'_, M> {
-    /// One Newton attempt at load factor `lam` from the converged state; one that runs out of
-    /// iterations with residuals that repeat ([`residual_cycle`]) is tried once more with the material's
-    /// path-following evaluation, if it has one ([`Material::set_path_following`]).
-    pub(crate) fn attempt(&mut self, lam: f64) -> Result<(Vec<f64>, StepReport), AttemptFailure> {
+    /// One Newton attempt at load factor `lam` from the converged state. One that runs out of
+    /// iterations with residuals that repeat ([`residual_cycle`]) is tried once more with the
+    /// material's path-following evaluation, if it has one ([`Material::set_path_following`]):
+    /// for an FE² RVE the branch connected to its committed state, reached in smaller
+    /// increments. So is one that meets a material point that cannot be evaluated, when the
+    /// attempt cannot be cut back (`cut_back` false: a re-equilibration); a load step is cut
+    /// back instead, which makes the point's increment smaller as well.
+    pub(crate) fn attempt(
+        &mut self,
+        lam: f64,
+        cut_back: bool,
+    ) -> Result<(Vec<f64>, StepReport), AttemptFailure> {
         let s = self.preload;
         let first = self.attempt_to(lam, s);
-        let period = match (&first, self.failed_cycle) {
-            (Err(_), Some(p)) => p,
-            _ => return first,
+        let why = match (&first, self.failed_cycle) {
+            (Ok(_), _) => return first,
+            (Err(_), Some(p)) => format!("whose residuals repeated with period {p}"),
+            (Err(f), None) => match f.gp {
+                Some(g) if !cut_back => format!(
+                    "in which the material at element {} Gauss point {} could not be evaluated",
+                    g.element_id, g.point
+                ),
+                _ => return first,
+            },
         };
         if !self.material.set_path_following(true) {
             return first;
@@ -55,8 +70,8 @@ impl<M: Material> Solver<'_, M> {
             Err(mut f) => {
                 f.what = format!(
                     "{} (retried with the material's path-following evaluation after a first \
-                     attempt whose residuals repeated with period {})",
-                    f.what, period
+                     attempt {why})",
+                    f.what
                 );
                 Err(f)
             }
@@ -265,7 +280,7 @@ impl<M: Material> Solver<'_, M> {
         self.factor_valid = false;
         let lam = self.lambda;
         self.steady_extension = true;
-        let attempt = self.attempt(lam);
+        let attempt = self.attempt(lam, false);
         self.steady_extension = false;
         match attempt {
             Ok((u, rep)) => {
@@ -311,7 +326,7 @@ impl<M: Material> Solver<'_, M> {
             } else {
                 self.lambda + dl
             };
-            match self.attempt(lam) {
+            match self.attempt(lam, true) {
                 Ok((u, mut rep)) => {
                     rep.cutbacks = cut;
                     self.commit(u, lam);
