@@ -45,6 +45,7 @@ impl<M: Material> Solver<'_, M> {
         let first = self.attempt_to(lam, s);
         let why = match (&first, self.failed_cycle) {
             (Ok(_), _) => return first,
+            (Err(_), Some(1)) => "whose residuals stalled".to_string(),
             (Err(_), Some(p)) => format!("whose residuals repeated with period {p}"),
             (Err(f), None) => match f.gp {
                 Some(g) if !cut_back => format!(
@@ -256,6 +257,7 @@ impl<M: Material> Solver<'_, M> {
         let period = residual_cycle(&rep.residuals);
         self.failed_cycle = period;
         let cycle = match period {
+            Some(1) => "; they stall, as across a jump in the response".to_string(),
             Some(p) => format!("; they repeat with period {p}, as across a jump in the response"),
             None => String::new(),
         };
@@ -422,28 +424,33 @@ pub(crate) fn tail_of(r: &[f64], k: usize) -> String {
         .join(", ")
 }
 
-/// The period (2 to 4) with which the last relative residuals repeat, if they do: the last
-/// `p` values each within 3 % of the one `p` before, and not all alike (the largest of them
-/// at least 1.001 times the smallest, so that a floor, which is period one, is not a cycle).
-/// Newton does that when its iterates straddle a jump in the response, each step landing on
-/// the other branch's equilibrium (period two), or when several points take turns (longer
-/// periods); a floor of round-off scatters instead, and a linear rate falls.
+/// The period (1 to 4) with which the last relative residuals repeat, if they do. Periods
+/// two to four: the last `p` values each within 3 % of the one `p` before, and not all alike
+/// (the largest at least 1.001 times the smallest). Otherwise period one: the last four
+/// within 1 % of one another (a stall: Newton moves, the residual does not). Newton does that when its
+/// iterates straddle a jump in the response, each step landing on the other branch's
+/// equilibrium (period two, or one when both branches leave the same residual), or when
+/// several points take turns (longer periods); a floor of round-off scatters, and a linear
+/// rate falls.
 pub(crate) fn residual_cycle(r: &[f64]) -> Option<usize> {
-    (2..=4).find(|&p| {
-        let n = r.len();
+    let n = r.len();
+    let positive = |t: &[f64]| t.iter().all(|x| x.is_finite() && *x > 0.0);
+    let spread = |t: &[f64]| {
+        let hi = t.iter().copied().fold(0.0f64, f64::max);
+        let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
+        hi / lo
+    };
+    let cycle = (2..=4).find(|&p| {
         if n < 2 * p {
             return false;
         }
         let t = &r[n - 2 * p..];
-        if !t.iter().all(|x| x.is_finite() && *x > 0.0) {
-            return false;
-        }
-        let repeats = (p..2 * p).all(|k| (t[k] - t[k - p]).abs() <= 0.03 * t[k].max(t[k - p]));
-        let last = &t[p..];
-        let hi = last.iter().copied().fold(0.0f64, f64::max);
-        let lo = last.iter().copied().fold(f64::INFINITY, f64::min);
-        repeats && hi >= 1.001 * lo
-    })
+        positive(t)
+            && (p..2 * p).all(|k| (t[k] - t[k - p]).abs() <= 0.03 * t[k].max(t[k - p]))
+            && spread(&t[p..]) >= 1.001
+    });
+    let stall = n >= 4 && positive(&r[n - 4..]) && spread(&r[n - 4..]) <= 1.01;
+    cycle.or(stall.then_some(1))
 }
 
 /// Whether the relative residuals `r` (one per iteration) converge linearly at a rate that
@@ -498,8 +505,8 @@ mod tests {
 
     /// Period two: 1.472e-2, 1.48e-2 alternating (the jump test in `failure_reports.rs`), and
     /// the stiff-contact FE² run's 2.58e-6, 2.63e-6; period four: the `"bending"` run's
-    /// 8.02e-6, 3.77e-5, 3.57e-6, 3.63e-5; not a floor, a linear rate, a short history, a NaN
-    /// or scatter that does not come back.
+    /// 8.02e-6, 3.77e-5, 3.57e-6, 3.63e-5; period one: a stall at 2.05e-4; not a linear rate,
+    /// a short history, a NaN or scatter that does not come back.
     #[test]
     fn residual_cycles_are_repeats_and_not_floors_or_rates() {
         let two = [1.0, 1.472e-2, 1.48e-2, 1.472e-2, 1.48e-2, 1.472e-2, 1.48e-2];
@@ -510,7 +517,12 @@ mod tests {
             1.0, 8.02e-6, 3.77e-5, 3.57e-6, 3.63e-5, 8.02e-6, 3.77e-5, 3.57e-6, 3.63e-5,
         ];
         assert_eq!(residual_cycle(&four), Some(4));
-        assert_eq!(residual_cycle(&[1e-6; 8]), None);
+        // A stall (period one): Newton moves, the residual does not.
+        assert_eq!(
+            residual_cycle(&[1.0, 2.051e-4, 2.049e-4, 2.052e-4, 2.05e-4]),
+            Some(1)
+        );
+        assert_eq!(residual_cycle(&[1e-6; 8]), Some(1));
         assert_eq!(residual_cycle(&geometric(1.0, 0.5, 8)), None);
         assert_eq!(residual_cycle(&[1.0, 0.5, 1.0]), None);
         assert_eq!(residual_cycle(&[1.0, 0.5, 1.0, f64::NAN, 1.0, 0.5]), None);
