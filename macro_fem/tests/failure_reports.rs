@@ -16,6 +16,45 @@ use macro_fem::material::{
 use macro_fem::{Model, Solver, SolverOptions};
 use meshes::structured;
 
+/// The micropolar law of these tests.
+fn law() -> LinearMicropolar {
+    LinearMicropolar::new(MicropolarConstants {
+        lambda: 500.0,
+        mu: 400.0,
+        mu_c: 100.0,
+        d: 0.01,
+    })
+}
+
+/// What acts on the top of [`column`].
+enum Top {
+    /// u_y prescribed (scaled by λ).
+    Displacement(f64),
+    /// A vertical traction (scaled by λ).
+    Traction(f64),
+}
+
+/// A 1 × 2 column in 2 × 4 Q4/Q4 micropolar elements, clamped at the bottom (u and φ).
+fn column(top: Top) -> Model {
+    let et = ElementType::parse("Q4/Q4").unwrap();
+    let mesh =
+        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
+    let mut bc = BoundaryConditions::default();
+    bc.fix("bottom", Component::Ux, 0.0)
+        .fix("bottom", Component::Uy, 0.0)
+        .fix("bottom", Component::Phi, 0.0);
+    match top {
+        Top::Displacement(u) => {
+            bc.fix("top", Component::Uy, u);
+        }
+        Top::Traction(t) => bc.loads.push(Load::Traction {
+            group: "top".into(),
+            t: [0.0, t],
+        }),
+    }
+    Model::new(mesh, et, Formulation::Micropolar, &bc).unwrap()
+}
+
 /// A micropolar law that saturates: s = C e · min(1, e_y / ‖e‖_C) with ‖e‖_C = √(eᵀ C e).
 /// Beyond e_y its tangent (e_y/‖e‖_C)(C − C e (C e)ᵀ/‖e‖²_C) has no stiffness along e, and
 /// the stress it can carry is bounded, so a traction above that bound has no equilibrium.
@@ -67,27 +106,11 @@ impl Material for Saturating {
 /// ratio at round-off, in the axial strain ε̄22 — the same on one and two threads.
 #[test]
 fn a_failure_beyond_the_limit_load_reports_the_points_without_stiffness() {
-    let et = ElementType::parse("Q4/Q4").unwrap();
-    let mesh =
-        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
-    let mut bc = BoundaryConditions::default();
-    bc.fix("bottom", Component::Ux, 0.0)
-        .fix("bottom", Component::Uy, 0.0)
-        .fix("bottom", Component::Phi, 0.0);
-    let law = LinearMicropolar::new(MicropolarConstants {
-        lambda: 500.0,
-        mu: 400.0,
-        mu_c: 100.0,
-        d: 0.01,
-    });
-    // ‖e‖_C = e_y in uniaxial strain ε̄22 = ε carries T22 = √(λ + 2μ) e_y: 13 at e_y = 0.3.
+    let law = law();
+    // ‖e‖_C = e_y in uniaxial strain ε̄22 = ε carries T22 = √(λ + 2μ) e_y: 10.8 at e_y = 0.3.
     let e_y = 0.3;
     let limit = (500.0f64 + 800.0).sqrt() * e_y;
-    bc.loads.push(Load::Traction {
-        group: "top".into(),
-        t: [0.0, -10.0 * limit],
-    });
-    let m = Model::new(mesh, et, Formulation::Micropolar, &bc).unwrap();
+    let m = column(Top::Traction(-10.0 * limit));
     let material = Saturating { law, e_y };
     let mut reports = Vec::new();
     for threads in [1, 2] {
@@ -199,21 +222,8 @@ impl Material for Jump {
 /// path-following evaluation is retried once with it, and converges.
 #[test]
 fn a_period_two_cycle_is_traced_to_the_point_whose_response_jumps_and_retried_along_the_path() {
-    let et = ElementType::parse("Q4/Q4").unwrap();
-    let mesh =
-        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
-    let mut bc = BoundaryConditions::default();
-    bc.fix("bottom", Component::Ux, 0.0)
-        .fix("bottom", Component::Uy, 0.0)
-        .fix("bottom", Component::Phi, 0.0)
-        .fix("top", Component::Uy, -0.01);
-    let m = Model::new(mesh, et, Formulation::Micropolar, &bc).unwrap();
-    let law = LinearMicropolar::new(MicropolarConstants {
-        lambda: 500.0,
-        mu: 400.0,
-        mu_c: 100.0,
-        d: 0.01,
-    });
+    let m = column(Top::Displacement(-0.01));
+    let law = law();
     // Element 3 (second row from the bottom, right), its first point.
     let point = 3 * 4;
     let j = 0.5;
@@ -356,23 +366,10 @@ impl Material for Fragile {
 /// after the load step, so that the point (in it) strains more than it may in one solve.
 #[test]
 fn a_reequilibration_whose_point_fails_is_retried_along_the_path() {
-    let et = ElementType::parse("Q4/Q4").unwrap();
-    let mesh =
-        structured::rectangle(et.cell_kind(), [0.0; 2], [1.0, 2.0], [2, 4], [1.0, 1.0]).unwrap();
-    let mut bc = BoundaryConditions::default();
-    bc.fix("bottom", Component::Ux, 0.0)
-        .fix("bottom", Component::Uy, 0.0)
-        .fix("bottom", Component::Phi, 0.0)
-        .fix("top", Component::Uy, -0.01);
-    let m = Model::new(mesh, et, Formulation::Micropolar, &bc).unwrap();
+    let m = column(Top::Displacement(-0.01));
     let point = 3 * 4;
     let material = Fragile {
-        law: LinearMicropolar::new(MicropolarConstants {
-            lambda: 500.0,
-            mu: 400.0,
-            mu_c: 100.0,
-            d: 0.01,
-        }),
+        law: law(),
         point,
         e_max: std::sync::Mutex::new(f64::INFINITY),
         following: Default::default(),

@@ -1097,10 +1097,9 @@ pub fn evaluate_along(
     to: &mut Configuration,
     n: usize,
 ) -> Result<RveResponse, RveFailure> {
+    // A non-finite g makes every substep's non-finite in the same component, which
+    // `evaluate` refuses.
     let m = real.order.m();
-    if let Some(k) = g.iter().take(m).position(|x| !x.is_finite()) {
-        return Err(RveFailure::NonFinite(k));
-    }
     let n = n.max(1);
     let mut at = from.clone();
     let mut events = Vec::new();
