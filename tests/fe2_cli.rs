@@ -768,7 +768,10 @@ fn a_bistable_rve_is_followed_along_the_path_and_the_run_goes_on() {
             "{st}"
         );
         let notes = s["notes"].to_string();
-        assert!(notes.contains("whose residuals repeated"), "{notes}");
+        assert!(
+            notes.contains("were retried with the RVEs solved along the path"),
+            "{notes}"
+        );
         curves.push((s["curve"].clone(), s["results"].clone()));
     }
     assert_eq!(curves[0], curves[1], "the run depends on the thread count");

@@ -838,7 +838,7 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
     }
     if retries > 0 {
         notes.push(format!(
-            "{retries} macro attempts whose residuals repeated (a period of two to four) were retried with the RVEs solved along the path from the committed state in {} substeps ({} RVE evaluations; rve_statistics)",
+            "{retries} macro attempts (residuals that stalled or repeated with a period of two to four, or a re-equilibration that met an RVE it could not solve) were retried with the RVEs solved along the path from the committed state in {} substeps ({} RVE evaluations; rve_statistics)",
             crate::rve::PATH_SUBSTEPS,
             c.path_following.load(Ordering::Relaxed)
         ));
