@@ -767,6 +767,12 @@ fn a_bistable_rve_is_followed_along_the_path_and_the_run_goes_on() {
             retries >= 1 && st["path_following_evaluations"].as_u64().unwrap() > 0,
             "{st}"
         );
+        let last = &s["steps"].as_array().unwrap()[119];
+        assert_eq!(
+            last["path_following_retries"].as_u64(),
+            Some(retries),
+            "{last}"
+        );
         let notes = s["notes"].to_string();
         assert!(
             notes.contains("were retried with the RVEs solved along the path"),

@@ -757,6 +757,8 @@ pub fn run(src: &SceneSource, args: &SceneArgs) -> Result<()> {
                 "break_rounds": br.rounds,
                 "bonds_broken_in_step": br.bonds,
                 "reequilibration_iterations": br.iterations,
+                "path_following": rep.path_following,
+                "path_following_retries": s.path_following_retries,
                 "min_acoustic_ratio": critical.map(|(_, l)| l.ratio),
                 "critical_band_angle_deg": critical.map(|(_, l)| l.band_angle_to_y_deg()),
             }));
