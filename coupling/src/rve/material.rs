@@ -680,9 +680,9 @@ impl Material for RveMaterial {
             >= 2
     }
 
-    /// A damaged RVE is a Newton solve, an intact one a matrix product: in the default scene
-    /// one element task each takes a step on two threads from 20.8 to 19.3 ms (1 thread:
-    /// 32.4 ms), against rayon's ranges that kept the band's elements in one thread's range.
+    /// The RVEs then solve along the path from their committed states
+    /// ([`super::evaluate_along`], [`super::PATH_SUBSTEPS`] substeps); each switch-on counts a
+    /// retry.
     fn set_path_following(&self, on: bool) -> bool {
         if on {
             self.counters
@@ -693,6 +693,9 @@ impl Material for RveMaterial {
         true
     }
 
+    /// A damaged RVE is a Newton solve, an intact one a matrix product: in the default scene
+    /// one element task each takes a step on two threads from 20.8 to 19.3 ms (1 thread:
+    /// 32.4 ms), against rayon's ranges that kept the band's elements in one thread's range.
     fn uneven_elements(&self) -> bool {
         true
     }

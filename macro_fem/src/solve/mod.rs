@@ -97,9 +97,10 @@ pub struct StepReport {
     /// Energy dissipated in the step, ½ (f₀ᵀu₁ − f₁ᵀu₀) (path-following steps of materials
     /// with secant unloading).
     pub dissipated: Option<f64>,
-    /// Converged on the retry with the material's path-following evaluation after an attempt
-    /// whose residuals repeated with a period of two to four
-    /// ([`crate::material::Material::set_path_following`]).
+    /// Converged on the retry with the material's path-following evaluation
+    /// ([`crate::material::Material::set_path_following`]) after an attempt whose residuals
+    /// stalled or repeated with a period of two to four (or, in a re-equilibration, that met a
+    /// point it could not evaluate).
     pub path_following: bool,
 }
 
@@ -223,12 +224,12 @@ pub struct Solver<'a, M: Material> {
     pub(crate) failed_iterate: Option<Vec<f64>>,
     /// The iterate before it, when the attempt ran out of iterations.
     pub(crate) failed_previous: Option<Vec<f64>>,
-    /// The period with which the residuals of the last attempt repeated when it ran out of
-    /// iterations ([`newton::residual_cycle`]).
+    /// The period (1: a stall) with which the residuals of the last attempt repeated when it
+    /// ran out of iterations ([`newton::residual_cycle`]).
     pub(crate) failed_cycle: Option<usize>,
     /// Attempts retried with the material's path-following evaluation
-    /// ([`Material::set_path_following`]) after a period-two failure, and how many of them
-    /// converged.
+    /// ([`Material::set_path_following`]; [`StepReport::path_following`] says when), and how
+    /// many of them converged.
     pub path_following_retries: usize,
     pub path_following_successes: usize,
 }
@@ -786,6 +787,8 @@ impl<'a, M: Material> Solver<'a, M> {
     /// gives the weakest tangent ([`crate::material::Response::weakest_mode`]), where it is,
     /// and how many points fall below [`LOST_STIFFNESS_RATIO`]. A singular global tangent
     /// whose points are all regular points to the structure (a mechanism, a free mode) instead.
+    /// An attempt that ran out of iterations also gets where its last step's linearization
+    /// failed ([`Self::linearization_mismatch`]).
     pub(crate) fn with_tangent_diagnosis(&mut self, mut f: AttemptFailure) -> AttemptFailure {
         let Some(u) = self.failed_iterate.take() else {
             return f;
