@@ -145,16 +145,6 @@ fn relax_spec(spec: &RveSpec) -> RveSpec {
     }
 }
 
-fn rel(a: &[f64], b: &[f64]) -> f64 {
-    let n: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    n / b.iter().map(|x| x * x).sum::<f64>().sqrt()
-}
-
 /// One monotonic path (tension-dominated generic direction, every step from the previous
 /// committed state) by Newton and by dynamic relaxation (1e-9 of the mean force): T and M
 /// within 1e-4 relative up to the first detachment (5.16) — the elastic part and the
@@ -190,7 +180,7 @@ fn implicit_and_relaxation_agree_along_a_softening_path() {
             let te = [
                 re.t[0][0], re.t[0][1], re.t[1][0], re.t[1][1], re.m[0], re.m[1],
             ];
-            let d = rel(&te[..4], &ti[..4]).max(rel(&te[4..], &ti[4..]));
+            let d = rel_l2(&te[..4], &ti[..4]).max(rel_l2(&te[4..], &ti[4..]));
             worst = worst.max(d);
         }
         ci = ni;
@@ -275,9 +265,9 @@ fn a_large_interface_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxatio
         let (e, _) = eval(&sparse, &relax_spec(&spec), None, &g, c);
         let softened = na.interface.iter().filter(|st| st.kappa > 0.0).count();
         let (d, dt, de) = (
-            rel(&a.sigma, &b.sigma),
-            rel(&a.tangent, &b.tangent),
-            rel(&e.sigma[..4], &a.sigma[..4]),
+            rel_l2(&a.sigma, &b.sigma),
+            rel_l2(&a.tangent, &b.tangent),
+            rel_l2(&e.sigma[..4], &a.sigma[..4]),
         );
         eprintln!(
             "interface RVE_15, {what} ({softened} integration points softened): sparse against dense LU Σ {d:.1e}, tangent {dt:.1e}; dynamic relaxation T {de:.1e}"

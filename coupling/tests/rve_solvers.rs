@@ -620,15 +620,6 @@ fn large_granular_rve_solves_by_the_sparse_lu_like_the_dense_lu_and_relaxation()
 /// solver tolerance). From a loaded state it follows on from that state's own strain.
 #[test]
 fn path_following_gives_the_single_solve_where_the_equilibrium_is_unique() {
-    let sigma_rel = |a: &[f64], b: &[f64]| {
-        let n: f64 = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        n / b.iter().map(|y| y * y).sum::<f64>().sqrt()
-    };
     let spec = beam_spec(7);
     let real = Realization::build(&spec, 3).unwrap();
     let rule = rule_of(&spec);
@@ -638,7 +629,7 @@ fn path_following_gives_the_single_solve_where_the_equilibrium_is_unique() {
     assert!(one.events.is_empty() && one.broken_total == 0);
     let mut to = v.clone();
     let along = evaluate_along(&real, &spec, rule.as_ref(), &g, &v, &mut to, 4).unwrap();
-    let d = sigma_rel(&along.sigma, &one.sigma);
+    let d = rel_l2(&along.sigma, &one.sigma);
     println!("bonded, elastic: |Σ_along − Σ| / |Σ| = {d:.1e}");
     assert!(d < 1e-12, "{d:e}");
     assert_eq!(to.g[..7], g[..7]);
@@ -647,7 +638,7 @@ fn path_following_gives_the_single_solve_where_the_equilibrium_is_unique() {
     let (one, _) = eval(&real, &base, None, &g, &v);
     let mut to = v.clone();
     let along = evaluate_along(&real, &base, None, &g, &v, &mut to, 4).unwrap();
-    let d = sigma_rel(&along.sigma, &one.sigma);
+    let d = rel_l2(&along.sigma, &one.sigma);
     println!(
         "granular, {} contacts: |Σ_along − Σ| / |Σ| = {d:.1e}",
         along.contacts
@@ -661,7 +652,7 @@ fn path_following_gives_the_single_solve_where_the_equilibrium_is_unique() {
     let (from_v, _) = eval(&real, &base, None, &g2a, &v);
     let mut to2 = to.clone();
     let on = evaluate_along(&real, &base, None, &g2a, &to, &mut to2, 4).unwrap();
-    let d = sigma_rel(&on.sigma, &from_v.sigma);
+    let d = rel_l2(&on.sigma, &from_v.sigma);
     println!("granular, on from the loaded state: {d:.1e}");
     assert!(d < 1e-8, "{d:e}");
 }

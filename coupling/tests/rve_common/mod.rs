@@ -74,6 +74,17 @@ pub fn fd_tangent(
     c
 }
 
+/// The 2-norm of `a − b` over that of `b`.
+pub fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
+    let n: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    n / b.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
 /// Frobenius norm of `a − b` over that of `b`, after scaling row i and column j by the
 /// coordinate scales (so that the κ rows/columns, in kN and 1/cm, weigh like the H ones).
 pub fn rel_frobenius(a: &[f64], b: &[f64], scale: &[f64]) -> f64 {
